@@ -1,0 +1,5 @@
+import sys
+
+from diffprop.cli import main
+
+sys.exit(main())

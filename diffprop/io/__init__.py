@@ -1,0 +1,1 @@
+"""Input/output at the edge of the package: case files, tables, output folders, exports."""
