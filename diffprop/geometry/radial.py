@@ -1,0 +1,244 @@
+"""Smooth, shape-preserving radial interpolation of the blade table.
+
+The interpolant is the C1 monotone piecewise cubic Hermite of Fritsch & Carlson (1980) with
+the slope rule of Fritsch & Butland (1984) -- the "pchip" of Moler (2004), *Numerical Computing
+with MATLAB*, ch. 3, and of ``scipy.interpolate.PchipInterpolator`` (the tests compare with it):
+
+* interior slope at station k: weighted harmonic mean of the neighbouring secants
+  ``d_k = (w1 + w2) / (w1 / delta_{k-1} + w2 / delta_k)`` with ``w1 = 2 h_k + h_{k-1}``,
+  ``w2 = h_k + 2 h_{k-1}``, and ``d_k = 0`` where the secants vanish or change sign;
+* end slopes: the non-centred three-point formula, set to 0 if its sign differs from the first
+  secant's, and limited to 3 times the first secant where the data turn (Moler's ``pchipend``).
+
+Data that are monotone on an interval give a monotone cubic there; local extrema lie only at
+stations, so positive data (chord, thickness, pitch) give a positive interpolant.
+
+Gradients with respect to the tabulated values are finite everywhere: the harmonic mean is
+written as ``(w1 + w2) delta_{k-1} delta_k / (w1 delta_k + w2 delta_{k-1})`` and evaluated with
+the double-``where`` trick (the denominator is replaced by 1 wherever the branch is not taken),
+so zero or sign-changing secants yield slope 0 with gradient 0, never NaN.
+
+Why not ``interpax``: its ``interp1d(method="monotonic")`` does the same Fritsch-Carlson
+construction, but we need the end-slope limiter identical to scipy's (for the reference test),
+the double-``where`` guarantee at zero/opposite secants on the gradient path, C1 linear/exponential
+extrapolation outside the table (hub gap), and the ``c / sqrt(1 - r/R)`` tip transform; these
+are ~80 lines here, with no dependency on interpax internals.
+
+Blade-table rules (:func:`interpolate_table`):
+
+* **Zero tip chord** (``zero_tip_chord=True``, see :func:`has_zero_tip_chord`): chord and
+  thickness are interpolated as ``g = y / sqrt(1 - r/R)`` over the whole span (Carlton ch. 3:
+  an elliptic-like tip, chord ~ sqrt(1 - r/R)). The tip value of ``g`` (0/0 in the table) is the
+  log-linear extrapolation of the two previous stations,
+  ``g_n = g_{n-1} (g_{n-1} / g_{n-2})^((1 - r_{n-1}) / (r_{n-1} - r_{n-2}))`` (positive), and
+  ``y = g sqrt(1 - r/R)`` is exactly 0 at r/R = 1. The thickness/chord ratio at the tip is then
+  the finite ``g_t / g_c`` (:func:`thickness_chord_ratio`).
+* **Outside the tabulated range** (e.g. HSP-5, whose table starts at r/R = 0.2 above its hub at
+  0.15, ERRATA 5): each distribution is continued C1 from the end station with the pchip end
+  slope ``d``: positive quantities (chord, thickness, pitch) as ``y_0 exp(d (r - r_0) / y_0)``
+  (linear in log y, so they stay positive), signed ones (skew, rake, camber) linearly
+  ``y_0 + d (r - r_0)``. For HSP-5 this gives at the hub r/R = 0.15: c/D = 0.2891,
+  t/D = 0.0450, P/D = 0.5106, skew = -1.45 deg, f/c = 0.0065 (see docs/sections.md).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from diffprop.geometry.propeller import BladeTable
+
+__all__ = [
+    "pchip_slopes",
+    "pchip_evaluate",
+    "pchip_interpolate",
+    "interpolate_table",
+    "thickness_chord_ratio",
+    "has_zero_tip_chord",
+]
+
+
+def _safe_div(num, den, ok):
+    """``num / den`` where ``ok``, else 0, with finite gradients (double where)."""
+    safe = jnp.where(ok, den, 1.0)
+    return jnp.where(ok, num / safe, 0.0)
+
+
+def _safe_sqrt(u):
+    """sqrt(u) for u > 0, 0 otherwise; the gradient at u <= 0 is 0 (not inf/NaN)."""
+    ok = u > 0.0
+    return jnp.where(ok, jnp.sqrt(jnp.where(ok, u, 1.0)), 0.0)
+
+
+def pchip_slopes(x, y):
+    """Fritsch-Carlson/Butland slopes ``d_k`` at the stations (see module docstring).
+
+    ``x`` strictly increasing, shape (n,), n >= 2; ``y`` shape (n,) or (..., n) (batched over
+    leading axes). Returns slopes of the same shape as ``y``.
+    """
+    x = jnp.asarray(x, dtype=float)
+    y = jnp.asarray(y, dtype=float)
+    n = x.shape[-1]
+    h = jnp.diff(x)
+    delta = jnp.diff(y, axis=-1) / h
+    if n == 2:
+        return jnp.concatenate([delta, delta], axis=-1)
+    d_prev, d_next = delta[..., :-1], delta[..., 1:]
+    h_prev, h_next = h[:-1], h[1:]
+    w1 = 2.0 * h_next + h_prev
+    w2 = h_next + 2.0 * h_prev
+    same_sign = d_prev * d_next > 0.0
+    interior = _safe_div((w1 + w2) * d_prev * d_next, w1 * d_next + w2 * d_prev, same_sign)
+
+    def end(h0, h1, m0, m1):
+        d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+        d = jnp.where(jnp.sign(d) != jnp.sign(m0), 0.0, d)
+        limit = (jnp.sign(m0) != jnp.sign(m1)) & (jnp.abs(d) > 3.0 * jnp.abs(m0))
+        return jnp.where(limit, 3.0 * m0, d)
+
+    d_first = end(h[0], h[1], delta[..., 0], delta[..., 1])
+    d_last = end(h[-1], h[-2], delta[..., -1], delta[..., -2])
+    return jnp.concatenate([d_first[..., None], interior, d_last[..., None]], axis=-1)
+
+
+def pchip_evaluate(x, y, d, xq, *, derivative: bool = False):
+    """Evaluate the cubic Hermite with values ``y`` and slopes ``d`` at ``xq``.
+
+    Inside [x_0, x_{n-1}]: ``y_k H00(t) + h d_k H10(t) + y_{k+1} H01(t) + h d_{k+1} H11(t)``,
+    ``t = (xq - x_k) / h``. Outside: linear continuation with the end slope (C1).
+    ``y``, ``d`` of shape (n,); ``xq`` any shape. With ``derivative=True`` returns
+    ``(value, d value / d xq)``.
+    """
+    x = jnp.asarray(x, dtype=float)
+    xq = jnp.asarray(xq, dtype=float)
+    n = x.shape[0]
+    k = jnp.clip(jnp.searchsorted(x, xq, side="right") - 1, 0, n - 2)
+    x0, x1 = x[k], x[k + 1]
+    h = x1 - x0
+    t = jnp.clip((xq - x0) / h, 0.0, 1.0)
+    y0, y1, d0, d1 = y[k], y[k + 1], d[k], d[k + 1]
+    h00 = (1.0 + 2.0 * t) * (1.0 - t) ** 2
+    h10 = t * (1.0 - t) ** 2
+    h01 = t * t * (3.0 - 2.0 * t)
+    h11 = t * t * (t - 1.0)
+    inside = h00 * y0 + h * h10 * d0 + h01 * y1 + h * h11 * d1
+    below = xq < x[0]
+    above = xq > x[-1]
+    value = jnp.where(below, y[0] + d[0] * (xq - x[0]),
+                      jnp.where(above, y[-1] + d[-1] * (xq - x[-1]), inside))
+    if not derivative:
+        return value
+    dh00 = 6.0 * t * (t - 1.0)
+    dh10 = (1.0 - t) * (1.0 - 3.0 * t)
+    dh01 = -dh00
+    dh11 = t * (3.0 * t - 2.0)
+    slope_inside = (dh00 * y0 + dh01 * y1) / h + dh10 * d0 + dh11 * d1
+    slope = jnp.where(below, d[0], jnp.where(above, d[-1], slope_inside))
+    return value, slope
+
+
+def pchip_interpolate(x, y, xq, *, derivative: bool = False):
+    """Monotone C1 interpolation of (x, y) at ``xq`` (pchip; linear C1 extrapolation)."""
+    y = jnp.asarray(y, dtype=float)
+    return pchip_evaluate(x, y, pchip_slopes(x, y), xq, derivative=derivative)
+
+
+# ---- blade-table rules ----------------------------------------------------------------------
+
+def _positive_extrapolated(x, y, xq):
+    """pchip inside; outside ``y_e exp(d_e (xq - x_e) / y_e)`` (positive, C1) where y_e > 0."""
+    d = pchip_slopes(x, y)
+    inside = pchip_evaluate(x, y, d, xq)
+
+    def tail(ye, de, xe):
+        ok = ye > 0.0
+        rate = _safe_div(de, ye, ok)
+        expo = ye * jnp.exp(jnp.where(ok, rate * (xq - xe), 0.0))
+        return jnp.where(ok, expo, ye + de * (xq - xe))
+
+    return jnp.where(xq < x[0], tail(y[0], d[0], x[0]),
+                     jnp.where(xq > x[-1], tail(y[-1], d[-1], x[-1]), inside))
+
+
+def _tip_scaled_values(r, y):
+    """``g = y / sqrt(1 - r)`` at the stations, tip value log-linearly extrapolated (> 0)."""
+    interior = _safe_div(y[:-1], _safe_sqrt(1.0 - r[:-1]), r[:-1] < 1.0)
+    g1, g2 = interior[-2], interior[-1]
+    r1, r2 = r[-3], r[-2]
+    ok = (g1 > 0.0) & (g2 > 0.0)
+    log_ratio = jnp.log(jnp.where(ok, g2, 1.0)) - jnp.log(jnp.where(ok, g1, 1.0))
+    g_tip = jnp.where(ok, g2 * jnp.exp(log_ratio * (1.0 - r2) / (r2 - r1)), g2)
+    return jnp.concatenate([interior, g_tip[None]])
+
+
+def _tip_scaled(r, y, rq):
+    """Interpolate ``y / sqrt(1 - r)``; returns (g(rq), sqrt(1 - rq))."""
+    g = _tip_scaled_values(r, y)
+    return _positive_extrapolated(r, g, rq), _safe_sqrt(1.0 - rq)
+
+
+def interpolate_table(table: BladeTable, r_R, *, hub_radius_ratio, zero_tip_chord: bool
+                      ) -> BladeTable:
+    """The blade table evaluated at query radii ``r_R`` (array), as a new :class:`BladeTable`.
+
+    Pure JAX, differentiable w.r.t. every table value (and the query radii). Rules (module
+    docstring): pchip for every distribution; chord and thickness as ``y / sqrt(1 - r/R)`` when
+    ``zero_tip_chord`` (static bool; use :func:`has_zero_tip_chord` on a concrete table); C1
+    continuation outside the table -- used only between the hub (``hub_radius_ratio``) and the
+    first station, or between the last station and 1 -- exponential for chord, thickness and
+    pitch (stays positive), linear for skew, rake and camber.
+
+    The returned ``t_D`` is 0 at a zero-chord tip; the section thickness ratio there is finite
+    and comes from :func:`thickness_chord_ratio`.
+    """
+    del hub_radius_ratio  # the gap rule is the same continuation for any hub (see docstring)
+    r = jnp.asarray(table.r_R, dtype=float)
+    rq = jnp.asarray(r_R, dtype=float)
+    if zero_tip_chord:
+        g_c, root = _tip_scaled(r, table.c_D, rq)
+        g_t, _ = _tip_scaled(r, table.t_D, rq)
+        c_D, t_D = g_c * root, g_t * root
+    else:
+        c_D = _positive_extrapolated(r, table.c_D, rq)
+        t_D = _positive_extrapolated(r, table.t_D, rq)
+    return BladeTable(
+        r_R=rq,
+        c_D=c_D,
+        P_D=_positive_extrapolated(r, table.P_D, rq),
+        skew_deg=pchip_interpolate(r, table.skew_deg, rq),
+        rake_D=pchip_interpolate(r, table.rake_D, rq),
+        t_D=t_D,
+        f_c=pchip_interpolate(r, table.f_c, rq),
+    )
+
+
+def thickness_chord_ratio(table: BladeTable, r_R, *, hub_radius_ratio, zero_tip_chord: bool):
+    """Section max-thickness / chord at ``r_R``, finite also at a zero-chord tip.
+
+    With ``zero_tip_chord`` it is ``g_t / g_c`` of the ``y / sqrt(1 - r/R)`` interpolants (the
+    sqrt factors cancel); otherwise ``t_D / c_D`` of :func:`interpolate_table` (0 where the
+    chord is 0).
+    """
+    del hub_radius_ratio
+    r = jnp.asarray(table.r_R, dtype=float)
+    rq = jnp.asarray(r_R, dtype=float)
+    if zero_tip_chord:
+        g_c, _ = _tip_scaled(r, table.c_D, rq)
+        g_t, _ = _tip_scaled(r, table.t_D, rq)
+        return _safe_div(g_t, g_c, g_c > 0.0)
+    c_D = _positive_extrapolated(r, table.c_D, rq)
+    t_D = _positive_extrapolated(r, table.t_D, rq)
+    return _safe_div(t_D, c_D, c_D > 0.0)
+
+
+def has_zero_tip_chord(table: BladeTable) -> bool:
+    """True when the (concrete) table ends at r/R = 1 with chord exactly 0."""
+    try:
+        r_last = float(np.asarray(table.r_R)[-1])
+        c_last = float(np.asarray(table.c_D)[-1])
+    except (TypeError, jax.errors.TracerArrayConversionError) as exc:
+        raise TypeError(
+            "has_zero_tip_chord needs a concrete table; decide zero_tip_chord outside jit/grad"
+        ) from exc
+    return r_last == 1.0 and c_last == 0.0
