@@ -1,0 +1,93 @@
+"""Blade forces: pressure integration, section friction, KT, KQ, efficiency.
+
+Pressure (paper eq. 8, with the sign convention of docs/architecture.md):
+    F_p = - sum_i p_i n_i dS_i   over the key blade and hub sector, times Z.
+Viscous correction (ITTC-style strip friction, Carlton 2007 ch. 6; the approach of PSF-2 and
+PROPAN): each blade panel carries a wall shear stress along the local surface flow
+
+    tau_i = 0.5 rho |V_i|^2 C_F(Re_s) (1 + k_s) V_i / |V_i|,
+    C_F = 0.075 / (log10 Re_s - 2)^2                      (ITTC-1957 line)
+    k_s = 2 (t/c) + 60 (t/c)^4                           (Hoerner's section form factor)
+
+with Re_s = V_R(r) c(r) / nu the section Reynolds number (V_R^2 = V_A^2 + (2 pi n r)^2, the
+paper's eq. 7) of the strip. The hub carries no friction (in open water its drag is not part
+of the blade thrust and behind the hull it belongs to the hull).
+Thrust toward -x (forward), torque the shaft torque (positive for a working propeller):
+    T = -F_x,   Q = rotation * M_x,
+    KT = T / (rho n^2 D^4),  KQ = Q / (rho n^2 D^5),  eta = J KT / (2 pi KQ)     (eq. 9)
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from diffprop._pytree import pytree_dataclass
+from diffprop.hull.friction import ittc57_friction_coefficient
+
+
+def _safe_norm(v, eps=1e-30):
+    s = jnp.sum(v * v, axis=-1)
+    ok = s > eps
+    return jnp.where(ok, jnp.sqrt(jnp.where(ok, s, 1.0)), 0.0)
+
+
+def section_form_factor(thickness_chord_ratio):
+    """Hoerner's form factor of a foil section, 1 + k = 1 + 2 t/c + 60 (t/c)^4."""
+    tc = jnp.asarray(thickness_chord_ratio)
+    return 1.0 + 2.0 * tc + 60.0 * tc**4
+
+
+def friction_traction(velocity, density, friction_coefficient, form_factor):
+    """Wall shear stress vector on each panel, along the local flow (Pa)."""
+    speed = _safe_norm(velocity)
+    unit = velocity / jnp.where(speed > 0, speed, 1.0)[..., None]
+    magnitude = 0.5 * density * speed**2 * friction_coefficient * form_factor
+    return magnitude[..., None] * unit
+
+
+def strip_friction_coefficient(section_reynolds):
+    """ITTC-1957 C_F at the strip Reynolds numbers."""
+    return ittc57_friction_coefficient(section_reynolds)
+
+
+@pytree_dataclass
+class PropellerForces:
+    thrust_N: jnp.ndarray
+    torque_Nm: jnp.ndarray
+    thrust_coefficient: jnp.ndarray          # KT, viscous-corrected
+    torque_coefficient: jnp.ndarray          # KQ, viscous-corrected
+    efficiency: jnp.ndarray                  # eta_0
+    thrust_coefficient_inviscid: jnp.ndarray
+    torque_coefficient_inviscid: jnp.ndarray
+    efficiency_inviscid: jnp.ndarray
+
+
+def _thrust_torque(panels, traction_per_area, rotation, blades):
+    f = traction_per_area * panels.areas[:, None]
+    m = jnp.cross(panels.centroids, f)
+    return -blades * f[:, 0].sum(), rotation * blades * m[:, 0].sum()
+
+
+def propeller_forces(panels, pressure, friction, *, blade_mask, rotation, blades, density,
+                     shaft_speed_rps, diameter_m, advance_ratio) -> PropellerForces:
+    """Thrust, torque and coefficients from the panel pressures and friction tractions.
+
+    ``friction`` (N, 3) is the shear stress vector (zero on the hub), ``blade_mask`` (N,)
+    is 1 on blade panels; pressure acts on all key panels.
+    """
+    pressure_traction = -pressure[:, None] * panels.normals
+    t_p, q_p = _thrust_torque(panels, pressure_traction, rotation, blades)
+    t_f, q_f = _thrust_torque(panels, friction * blade_mask[:, None], rotation, blades)
+    n, d = shaft_speed_rps, diameter_m
+    kt_i = t_p / (density * n**2 * d**4)
+    kq_i = q_p / (density * n**2 * d**5)
+    kt = (t_p + t_f) / (density * n**2 * d**4)
+    kq = (q_p + q_f) / (density * n**2 * d**5)
+    j = advance_ratio
+    return PropellerForces(
+        thrust_N=t_p + t_f, torque_Nm=q_p + q_f,
+        thrust_coefficient=kt, torque_coefficient=kq,
+        efficiency=j * kt / (2.0 * jnp.pi * kq),
+        thrust_coefficient_inviscid=kt_i, torque_coefficient_inviscid=kq_i,
+        efficiency_inviscid=j * kt_i / (2.0 * jnp.pi * kq_i),
+    )

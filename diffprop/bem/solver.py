@@ -1,0 +1,338 @@
+"""Morino potential-based panel solver (paper eqs. 2-5; Morino & Kuo 1974; Hsin 1990).
+
+Green's third identity for the perturbation potential phi of the flow exterior to the body
+S_B (normals n into the fluid) with a doublet wake S_W, at a control point x_i on the body,
+with the free-space Green's function 1/R:
+
+    2 pi phi_i - sum_j D_ij phi_j = - sum_j S_ij sigma_j + sum_l W_il Delta phi_l      (eq. 5)
+
+    D_ij = int_{S_j} n_q . (x_i - q) / |x_i - q|^3 dS   (solid angle; principal value 0 for j = i)
+    S_ij = int_{S_j} 1 / |x_i - q| dS
+    W_il = sum over the wake panels of strip l of the same doublet integral
+
+with the source strength sigma = d phi / d n = -V_in . n (kinematic condition) and the wake
+doublet strength Delta phi_l = phi_back - phi_face at the trailing edge of strip l (constant
+along the strip in steady flow). With key-blade symmetry (uniform inflow) the unknowns live
+on the key blade and its hub sector; every coefficient sums the influence of all Z copies.
+
+The body matrix A = 2 pi I - D and the source matrix S do not depend on the advance ratio;
+the wake enters only through the N x MC matrix W. So one LU factorisation of A serves every
+J: phi = A^-1 b + (A^-1 W) Delta phi, i.e. the solution is affine in the MC trailing-edge
+jumps (a Woodbury-type low-rank update). The Kutta condition then is an MC x MC problem:
+
+* linear (Morino) Kutta:  Delta phi = phi_back - phi_face      (a linear MC x MC solve);
+* pressure Kutta: p_back = p_face on the trailing-edge panels of every strip, solved by
+  Newton's method with the exact Jacobian (jax.jacfwd), from the Morino solution; the
+  iteration reports whether it converged. Under differentiation it is treated by the
+  implicit function theorem (``jax.lax.custom_root``), not by unrolling.
+
+The large linear solves use ``jax.lax.custom_linear_solve`` with the LU factors (held out
+of the differentiated path), so reverse mode costs one adjoint (transposed) solve.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import jax
+import jax.numpy as jnp
+import jax.scipy.linalg as jsl
+
+from diffprop._pytree import pytree_dataclass, static_field
+from diffprop.bem import influence
+from diffprop.bem.kinematics import blade_rotations
+from diffprop.bem.surface_velocity import surface_velocity
+from diffprop.geometry.panels import panels_from_grid
+
+
+# ----------------------------------------------------------------------------------------
+# The body as the solver sees it
+# ----------------------------------------------------------------------------------------
+@pytree_dataclass
+class BemBody:
+    """Key body (structured patches) and key wake sheet.
+
+    patches     tuple of node grids (I+1, J+1, 3); when ``lifting``, patch 0 is the lifting
+                surface with the mesh contract of docs/architecture.md (i: TE face -> LE ->
+                TE back, j: root -> tip)
+    wake_nodes  (NW+1, MC+1, 3) key wake sheet leaving patch 0's trailing edge, or None
+    blades      number of symmetry copies about the x axis (1 for a wing or a sphere)
+    """
+
+    patches: tuple
+    wake_nodes: jnp.ndarray | None
+    blades: int = static_field(default=1)
+
+    @property
+    def lifting(self) -> bool:
+        return self.wake_nodes is not None
+
+    @property
+    def patch_shapes(self) -> tuple:
+        return tuple((p.shape[0] - 1, p.shape[1] - 1) for p in self.patches)
+
+    @property
+    def n_panels(self) -> int:
+        return sum(a * b for a, b in self.patch_shapes)
+
+    @property
+    def n_strips(self) -> int:
+        return self.patch_shapes[0][1]
+
+
+def body_panels(body: BemBody):
+    """Panels of the key body, patches concatenated (row-major within each patch)."""
+    parts = [panels_from_grid(p) for p in body.patches]
+    return jax.tree.map(lambda *xs: jnp.concatenate(xs, axis=0), *parts)
+
+
+def wake_panel_corners(wake_nodes):
+    """(NW+1, MC+1, 3) -> (NW * MC, 4, 3) corners, normals toward the back side."""
+    return panels_from_grid(wake_nodes).corners
+
+
+def split_patches(values, body: BemBody):
+    """Split a flat per-panel array (N, ...) into per-patch grids (I, J, ...)."""
+    out, start = [], 0
+    for a, b in body.patch_shapes:
+        out.append(values[start:start + a * b].reshape((a, b) + values.shape[1:]))
+        start += a * b
+    return out
+
+
+def trailing_edge_panels(body: BemBody):
+    """Flat indices of the face and back trailing-edge panels of each strip of patch 0."""
+    nc2, mc = body.patch_shapes[0]
+    j = jnp.arange(mc)
+    return j, (nc2 - 1) * mc + j
+
+
+def _copies(corners, blades: int):
+    rot = blade_rotations(blades)
+    return jnp.einsum("kab,nib->knia", rot, corners)
+
+
+# ----------------------------------------------------------------------------------------
+# Near-field pair lists (concrete, outside the differentiated path)
+# ----------------------------------------------------------------------------------------
+@pytree_dataclass
+class NearLists:
+    body: tuple        # one influence.NearPairs per blade copy (or None)
+    wake: tuple        # one per copy for the wake panels (or None)
+
+
+def body_near_pairs(body: BemBody) -> tuple:
+    """Pair lists (one per blade copy) for the exact near-field body integrals."""
+    panels = body_panels(body)
+    copies = _copies(panels.corners, body.blades)
+    return tuple(influence.find_near_pairs(panels.centroids, copies[k])
+                 for k in range(body.blades))
+
+
+def wake_near_pairs(body: BemBody) -> tuple:
+    """Pair lists (one per blade copy) for the exact near-field wake integrals."""
+    if not body.lifting:
+        return ()
+    panels = body_panels(body)
+    copies = _copies(wake_panel_corners(body.wake_nodes), body.blades)
+    return tuple(influence.find_near_pairs(panels.centroids, copies[k])
+                 for k in range(body.blades))
+
+
+def near_lists(body: BemBody) -> NearLists:
+    """Pair lists for the exact near-field integrals, from the concrete geometry."""
+    return NearLists(body_near_pairs(body), wake_near_pairs(body))
+
+
+# ----------------------------------------------------------------------------------------
+# Assembly
+# ----------------------------------------------------------------------------------------
+@pytree_dataclass
+class BodyMatrices:
+    dipole: jnp.ndarray     # A = 2 pi I - D  (N, N)
+    source: jnp.ndarray     # S (N, N)
+
+
+def assemble_body(body: BemBody, near: NearLists) -> BodyMatrices:
+    """J-independent body matrices, summed over the Z blade copies."""
+    panels = body_panels(body)
+    copies = _copies(panels.corners, body.blades)
+    n = panels.areas.shape[0]
+    s_sum = jnp.zeros((n, n))
+    d_sum = jnp.zeros((n, n))
+    for k in range(body.blades):
+        s_k, d_k = influence.influence_matrices(panels.centroids, copies[k], near=near.body[k])
+        s_sum = s_sum + s_k
+        d_sum = d_sum + d_k
+    return BodyMatrices(dipole=2.0 * jnp.pi * jnp.eye(n) - d_sum, source=s_sum)
+
+
+def assemble_wake(body: BemBody, near: NearLists):
+    """W (N, MC): doublet influence of each wake strip (all Z copies, whole strip length)."""
+    panels = body_panels(body)
+    nw, mc = body.wake_nodes.shape[0] - 1, body.wake_nodes.shape[1] - 1
+    copies = _copies(wake_panel_corners(body.wake_nodes), body.blades)
+    w = jnp.zeros((panels.areas.shape[0], mc))
+    for k in range(body.blades):
+        d_k = influence.doublet_matrix(panels.centroids, copies[k], near=near.wake[k])
+        w = w + d_k.reshape(-1, nw, mc).sum(axis=1)
+    return w
+
+
+# ----------------------------------------------------------------------------------------
+# Linear solves with an adjoint
+# ----------------------------------------------------------------------------------------
+@pytree_dataclass
+class Factorisation:
+    lu: jnp.ndarray
+    pivots: jnp.ndarray
+
+
+def factorise(matrix) -> Factorisation:
+    """LU of the body matrix, outside the differentiated path (used only to solve)."""
+    lu, piv = jsl.lu_factor(jax.lax.stop_gradient(matrix))
+    return Factorisation(lu, piv)
+
+
+def linear_solve(matrix, factors: Factorisation, rhs):
+    """x = matrix^-1 rhs, differentiated implicitly (one transposed solve in reverse mode)."""
+    def matvec(x):
+        return matrix @ x
+
+    def solve(_, b):
+        return jsl.lu_solve((factors.lu, factors.pivots), b)
+
+    def transpose_solve(_, b):
+        return jsl.lu_solve((factors.lu, factors.pivots), b, trans=1)
+
+    return jax.lax.custom_linear_solve(matvec, rhs, solve, transpose_solve)
+
+
+# ----------------------------------------------------------------------------------------
+# Flow quantities
+# ----------------------------------------------------------------------------------------
+@pytree_dataclass
+class FlowSolution:
+    potential: jnp.ndarray          # phi at key-body centroids (N,)
+    wake_jump: jnp.ndarray          # Delta phi per strip (MC,) (zeros if non-lifting)
+    source: jnp.ndarray             # sigma = -V_in . n (N,)
+    velocity: jnp.ndarray           # total surface velocity in the body frame (N, 3), m/s
+    inflow: jnp.ndarray             # V_in at centroids (N, 3)
+    pressure: jnp.ndarray           # p - p_0 (N,), Pa
+    kutta_residual: jnp.ndarray     # max |p_back - p_face| / (0.5 rho |V_in,TE|^2) at the TE
+    kutta_iterations: jnp.ndarray
+    kutta_converged: jnp.ndarray    # bool
+
+
+def _surface_flow(body: BemBody, panels, phi, inflow, density):
+    vel = surface_velocity(split_patches(phi, body), split_patches(panels.centroids, body),
+                           split_patches(panels.normals, body), split_patches(inflow, body))
+    vel = jnp.concatenate([v.reshape(-1, 3) for v in vel], axis=0)
+    pressure = 0.5 * density * (jnp.sum(inflow**2, -1) - jnp.sum(vel**2, -1))
+    return vel, pressure
+
+
+def solve_flow(
+    body: BemBody,
+    matrices: BodyMatrices,
+    factors: Factorisation,
+    inflow,
+    wake_matrix=None,
+    *,
+    density: float = 1000.0,
+    kutta: str = "pressure",
+    tolerance: float = 1e-12,
+    max_iterations: int = 30,
+) -> FlowSolution:
+    """Solve eq. (5) with the Kutta condition for the inflow ``V_in`` at the key centroids.
+
+    ``kutta``: "linear" (Morino) or "pressure" (iterative, equal pressure on both sides of
+    the trailing edge). ``tolerance`` is on the TE pressure jump normalised by the local
+    0.5 rho |V_in|^2.
+    """
+    panels = body_panels(body)
+    sigma = -jnp.sum(inflow * panels.normals, axis=-1)
+    rhs = -matrices.source @ sigma
+    if not body.lifting:
+        phi = linear_solve(matrices.dipole, factors, rhs)
+        vel, p = _surface_flow(body, panels, phi, inflow, density)
+        z = jnp.zeros(())
+        return FlowSolution(phi, jnp.zeros((0,)), sigma, vel, inflow, p, z, z.astype(int),
+                            jnp.asarray(True))
+
+    mc = body.n_strips
+    both = linear_solve(matrices.dipole, factors, jnp.concatenate([rhs[:, None], wake_matrix],
+                                                                  axis=1))
+    phi_b, influence_w = both[:, 0], both[:, 1:]
+    face, back = trailing_edge_panels(body)
+
+    # Morino Kutta: Delta phi = phi_back - phi_face, with phi = phi_b + M Delta phi.
+    k_phi_b = phi_b[back] - phi_b[face]
+    k_m = influence_w[back] - influence_w[face]
+    jump_linear = jnp.linalg.solve(jnp.eye(mc) - k_m, k_phi_b)
+    scale = 0.5 * density * jnp.sum(inflow[back] ** 2, -1)
+
+    def residual(jump):
+        phi = phi_b + influence_w @ jump
+        _, p = _surface_flow(body, panels, phi, inflow, density)
+        return (p[back] - p[face]) / scale
+
+    if kutta == "linear":
+        jump = jump_linear
+        iters = jnp.asarray(0)
+        res = jnp.max(jnp.abs(residual(jump)))
+        converged = jnp.asarray(True)
+    elif kutta == "pressure":
+        jump, (iters, res) = _pressure_kutta(residual, jump_linear, tolerance, max_iterations)
+        converged = res <= tolerance * 10.0
+    else:
+        raise ValueError(f"kutta must be 'linear' or 'pressure', got {kutta!r}")
+    phi = phi_b + influence_w @ jump
+    vel, p = _surface_flow(body, panels, phi, inflow, density)
+    return FlowSolution(phi, jump, sigma, vel, inflow, p, res, iters, converged)
+
+
+def _pressure_kutta(residual, initial, tolerance, max_iterations):
+    """Newton iteration on the MC trailing-edge jumps, differentiated implicitly."""
+
+    def newton(f, x0):
+        def cond(state):
+            _, k, r = state
+            return (k < max_iterations) & (r > tolerance)
+
+        def body_fn(state):
+            x, k, _ = state
+            fx = f(x)
+            jac = jax.jacfwd(f)(x)
+            x_new = x - jnp.linalg.solve(jac, fx)
+            return x_new, k + 1, jnp.max(jnp.abs(f(x_new)))
+
+        r0 = jnp.max(jnp.abs(f(x0)))
+        x, k, r = jax.lax.while_loop(cond, body_fn, (x0, jnp.asarray(0), r0))
+        return x, (k, r)
+
+    def tangent_solve(g, y):
+        jac = jax.jacfwd(g)(y)
+        return jnp.linalg.solve(jac, y)
+
+    return jax.lax.custom_root(residual, initial, newton, tangent_solve, has_aux=True)
+
+
+def integrate_forces(panels, pressure, traction=None, *, copies: int = 1,
+                     mask: Sequence | None = None):
+    """Force and moment about the origin on the body (all copies), N and N m.
+
+    F = sum (-p n + tau) dS over the key panels, times the symmetry copies for the x
+    components (the transverse components of Z symmetric blades cancel).
+    """
+    f = -pressure[:, None] * panels.normals * panels.areas[:, None]
+    if traction is not None:
+        f = f + traction * panels.areas[:, None]
+    if mask is not None:
+        f = f * jnp.asarray(mask)[:, None]
+    m = jnp.cross(panels.centroids, f)
+    force, moment = f.sum(0), m.sum(0)
+    if copies > 1:
+        force = jnp.array([copies * force[0], 0.0, 0.0])
+        moment = jnp.array([copies * moment[0], 0.0, 0.0])
+    return force, moment

@@ -1,0 +1,67 @@
+"""Surface velocity from the potential on a structured panel grid.
+
+The perturbation potential phi is known at the panel centroids. Its tangential gradient is
+found from second-order, non-uniform finite differences along the two grid directions
+(arc length between neighbouring centroids; one-sided three-point formulas at the grid
+edges: the trailing edge, the root and the tip). The two grid directions t_1, t_2 are not
+orthogonal on a skewed blade, so the gradient g is the solution of the metric system
+
+    g . t_1 = d phi / d s_1,   g . t_2 = d phi / d s_2,   g . n = 0
+
+(the "non-orthogonal correction" of the paper, section 3; Hsin 1990 sec. 2.4). The total
+surface velocity in the blade frame is the tangential part of the inflow plus g
+(its normal part vanishes by the boundary condition):  V = V_in - (V_in . n) n + g.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+
+def _norm(v):
+    return jnp.sqrt(jnp.sum(v * v, axis=-1))
+
+
+def _derivative_along(values, points, axis: int):
+    """d(values)/ds along grid ``axis`` and the unit direction of s, both (I, J[, 3])."""
+    v = jnp.moveaxis(values, axis, 0)
+    p = jnp.moveaxis(points, axis, 0)
+    h = _norm(p[1:] - p[:-1])                      # (I-1, J) spacings
+    h1, h2 = h[:-1], h[1:]
+    vm, v0, vp = v[:-2], v[1:-1], v[2:]
+    interior = (-h2 / (h1 * (h1 + h2)) * vm + (h2 - h1) / (h1 * h2) * v0
+                + h1 / (h2 * (h1 + h2)) * vp)
+    a, b = h[0], h[1]
+    first = (-(2 * a + b) / (a * (a + b)) * v[0] + (a + b) / (a * b) * v[1]
+             - a / (b * (a + b)) * v[2])
+    a, b = h[-2], h[-1]
+    last = (b / (a * (a + b)) * v[-3] - (a + b) / (a * b) * v[-2]
+            + (a + 2 * b) / (b * (a + b)) * v[-1])
+    deriv = jnp.concatenate([first[None], interior, last[None]], axis=0)
+    direction = jnp.concatenate([(p[1] - p[0])[None], p[2:] - p[:-2], (p[-1] - p[-2])[None]])
+    direction = direction / _norm(direction)[..., None]
+    return jnp.moveaxis(deriv, 0, axis), jnp.moveaxis(direction, 0, axis)
+
+
+def tangential_gradient(values, centroids, normals):
+    """Surface gradient of a centroid field on one structured patch.
+
+    values (I, J), centroids (I, J, 3), normals (I, J, 3) -> gradient (I, J, 3).
+    Needs I >= 3 and J >= 3.
+    """
+    d1, t1 = _derivative_along(values, centroids, 0)
+    d2, t2 = _derivative_along(values, centroids, 1)
+    metric = jnp.stack([t1, t2, normals], axis=-2)          # (I, J, 3, 3) rows
+    rhs = jnp.stack([d1, d2, jnp.zeros_like(d1)], axis=-1)
+    return jnp.linalg.solve(metric, rhs[..., None])[..., 0]
+
+
+def surface_velocity(potential_patches, centroid_patches, normal_patches, inflow_patches):
+    """Total velocity V = V_in,t + grad_s phi on each patch (lists of per-patch arrays)."""
+    out = []
+    for phi, c, n, vin in zip(potential_patches, centroid_patches, normal_patches,
+                              inflow_patches, strict=True):
+        g = tangential_gradient(phi, c, n)
+        vin_t = vin - jnp.sum(vin * n, axis=-1, keepdims=True) * n
+        out.append(vin_t + g)
+    return out
