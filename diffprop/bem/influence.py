@@ -1,0 +1,593 @@
+"""Influence coefficients of constant-strength source and doublet quadrilateral panels.
+
+Definitions (no 4 pi factors; the solver owns all signs and constants). For a flat
+quadrilateral panel P with corners c0..c3 and a field point x:
+
+* source potential  ``S(x, P) = int_P 1/|x - q| dS_q``  (> 0),
+* doublet potential ``D(x, P) = int_P n.(x - q)/|x - q|^3 dS_q``, the signed solid angle
+  subtended by P at x: -> +2 pi as x approaches the panel from the side ``n`` points to,
+  -> -2 pi from the other side, 0 in the panel plane outside the panel, and the principal
+  value 0 ON the panel (the solver adds the 2 pi jump itself).
+
+Panel: ``n = (c2 - c0) x (c3 - c1) / |..|`` (architecture.md: points into the fluid); the
+reference point is the corner mean ``c``; non-planar corners are projected on the plane
+through ``c`` normal to ``n`` (the projected quad has the same diagonals, so its area is
+``|(c2 - c0) x (c3 - c1)| / 2``). Local axes ``l = (c2 - c0)/|c2 - c0|``, ``m = n x l``.
+A triangle is a quad with two coincident (adjacent) corners.
+
+Exact formulas (any field point; Hess & Smith 1967, Newman 1986 J. Eng. Math. 20, Katz &
+Plotkin 2001 sec. 10.4), in local coordinates ``(x, y, z)`` of the field point, corners
+``(xi_k, eta_k, 0)``, ``u_k = xi_k - x``, ``v_k = eta_k - y``, ``r_k = |(u_k, v_k, z)|``,
+edge k from corner k to k+1 with length ``d_k``:
+
+* ``D = 2 [Omega_012/2 + Omega_023/2]``: the solid angle of the two triangles (c0 c1 c2) and
+  (c0 c2 c3) by van Oosterom & Strackee (1983, IEEE Trans. Biomed. Eng. 30):
+  ``tan(Omega/2) = 2 A_t z / (r_a r_b r_c + (r_a.r_b) r_c + (r_a.r_c) r_b + (r_b.r_c) r_a)``
+  with ``A_t`` the signed triangle area; the two half angles are added as the argument of the
+  product of the complex numbers ``den + i num`` (one atan2, exact since |Omega| <= 2 pi).
+* ``S = sum_k a_k L_k - z D`` with ``a_k = (u_k dv_k - v_k du_k)/d_k`` the signed in-plane
+  distance from the projected field point to edge line k (> 0 inside) and
+  ``L_k = int_edge ds/|x - q| = ln((r_k + r_k+1 + d_k)/(r_k + r_k+1 - d_k))``. This follows
+  from the divergence theorem in the panel plane, ``div_2(rho/R) = 1/R + z^2/R^3``
+  (Newman 1986 eq. 2.8 form). At the panel centroid it is the finite closed-form self term
+  (square of side a: ``4 a ln(1 + sqrt 2)``).
+
+Far field (point source and point doublet with second-moment corrections), about the area
+centroid ``c_A`` with ``r = x - c_A``, ``R = |r|``, in-plane second moments
+``Q = int s s^T dS`` (``s`` the in-plane offset from ``c_A``), ``q = r.Q.r``, ``T = tr Q``:
+
+* ``S ~ A/R + (3 q - R^2 T)/(2 R^5)``  (Taylor expansion of 1/|r - s|; first moment is 0),
+* ``D ~ A z/R^3 + 3 z (5 q - R^2 T)/(2 R^7)``  (``D = -n.grad_x S``; ``z = n.r``).
+
+The neglected octupole term is O((d/R)^3) relative (O((d/R)^4) for a parallelogram, whose
+third moments vanish); measured errors against Gauss-Legendre quadrature are in
+docs/influence.md and tests/test_influence.py.
+
+Assembly: the far form is computed for every pair (cheap, fused, chunked over field points
+with ``lax.map`` under ``jax.checkpoint``); the exact form only for a padded static list of
+near pairs built outside jit by :func:`find_near_pairs`; their correction
+``w (exact - far)`` is scatter-added, with ``w`` a C2 smooth weight of ``rho^2`` where
+``rho = R / diameter``: ``w = 1`` for ``rho <= near_factor``, ``0`` for ``rho >= far_factor``.
+Values and gradients are therefore continuous when the geometry moves; the pair list covers
+``rho < far_factor * (1 + margin)`` at build time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from diffprop._pytree import pytree_dataclass, static_field
+
+TWO_PI = 2.0 * math.pi
+
+#: default blend band, in panel diameters (distance from the area centroid): exact inside
+#: ``NEAR_FACTOR``, far-field expansion outside ``FAR_FACTOR``. Chosen from the measured
+#: far-field errors (docs/influence.md).
+NEAR_FACTOR = 3.0
+FAR_FACTOR = 4.0
+#: relative margin of the near-pair list beyond ``FAR_FACTOR``
+NEAR_LIST_MARGIN = 0.25
+#: a field point within ``PLANE_TOL * diameter`` of the plane and inside the panel is ON it
+PLANE_TOL = 1e-10
+#: default number of (field point, panel) pairs per chunk of the far-field pass
+PAIRS_PER_CHUNK = 1 << 20
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _safe_sqrt(s):
+    """sqrt with a finite (zero) gradient at s == 0 (double-where)."""
+    ok = s > 0
+    return jnp.where(ok, jnp.sqrt(jnp.where(ok, s, 1.0)), 0.0)
+
+
+def _safe_norm(v):
+    return _safe_sqrt(jnp.sum(v * v, axis=-1))
+
+
+def _safe_unit(v):
+    norm = _safe_norm(v)
+    return v / jnp.where(norm > 0, norm, 1.0)[..., None]
+
+
+# --------------------------------------------------------------------------- panel geometry
+
+
+@pytree_dataclass
+class PanelGeometry:
+    """Flat-panel data derived from corners ``(..., 4, 3)`` (leading axes kept).
+
+    Fields: ``centre`` corner mean (plane reference point), ``axis_l``, ``axis_m``,
+    ``normal`` (right-handed local frame, ``normal = l x m``), ``local_corners``
+    ``(..., 4, 2)`` projected corners in (l, m) about ``centre``, ``area``,
+    ``area_centroid`` (3-D), ``second_moments`` ``(..., 3)`` = (Q_ll, Q_lm, Q_mm) about the area
+    centroid, ``diameter`` (largest corner-to-corner distance).
+    """
+
+    centre: jax.Array
+    axis_l: jax.Array
+    axis_m: jax.Array
+    normal: jax.Array
+    local_corners: jax.Array
+    area: jax.Array
+    area_centroid: jax.Array
+    second_moments: jax.Array
+    diameter: jax.Array
+
+
+def panel_geometry(corners) -> PanelGeometry:
+    """Projected flat panel of each quadrilateral ``corners (..., 4, 3)``.
+
+    Polygon area, centroid and second moments by the shoelace (Green) formulas, e.g.
+    ``int xi^2 dA = 1/12 sum (xi_k^2 + xi_k xi_k+1 + xi_k+1^2)(xi_k eta_k+1 - xi_k+1 eta_k)``.
+    Degenerate (zero-length) edges contribute zero and give finite gradients.
+    """
+    corners = jnp.asarray(corners, dtype=jnp.float64)
+    c0, c1, c2, c3 = (corners[..., k, :] for k in range(4))
+    centre = 0.25 * (c0 + c1 + c2 + c3)
+    diag1 = c2 - c0
+    diag2 = c3 - c1
+    normal = _safe_unit(jnp.cross(diag1, diag2))
+    axis_l = _safe_unit(diag1)
+    axis_m = jnp.cross(normal, axis_l)
+    rel = corners - centre[..., None, :]
+    xi = jnp.sum(rel * axis_l[..., None, :], axis=-1)
+    eta = jnp.sum(rel * axis_m[..., None, :], axis=-1)
+    xi1 = jnp.roll(xi, -1, axis=-1)
+    eta1 = jnp.roll(eta, -1, axis=-1)
+    cr = xi * eta1 - xi1 * eta
+    area = 0.5 * jnp.sum(cr, axis=-1)
+    safe_area = jnp.where(area != 0, area, 1.0)
+    mx = jnp.sum((xi + xi1) * cr, axis=-1) / 6.0
+    my = jnp.sum((eta + eta1) * cr, axis=-1) / 6.0
+    cx = mx / safe_area
+    cy = my / safe_area
+    ixx = jnp.sum((xi * xi + xi * xi1 + xi1 * xi1) * cr, axis=-1) / 12.0
+    iyy = jnp.sum((eta * eta + eta * eta1 + eta1 * eta1) * cr, axis=-1) / 12.0
+    ixy = jnp.sum((xi * eta1 + 2 * xi * eta + 2 * xi1 * eta1 + xi1 * eta) * cr, axis=-1) / 24.0
+    q_ll = ixx - area * cx * cx
+    q_lm = ixy - area * cx * cy
+    q_mm = iyy - area * cy * cy
+    area_centroid = centre + cx[..., None] * axis_l + cy[..., None] * axis_m
+    pairs = [(0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3)]
+    dist = jnp.stack([_safe_norm(corners[..., a, :] - corners[..., b, :]) for a, b in pairs])
+    diameter = jnp.max(dist, axis=0)
+    return PanelGeometry(
+        centre=centre,
+        axis_l=axis_l,
+        axis_m=axis_m,
+        normal=normal,
+        local_corners=jnp.stack([xi, eta], axis=-1),
+        area=area,
+        area_centroid=area_centroid,
+        second_moments=jnp.stack([q_ll, q_lm, q_mm], axis=-1),
+        diameter=diameter,
+    )
+
+
+# --------------------------------------------------------------------------- exact kernel
+
+
+def _exact_local(x, y, z, xi, eta, diameter, plane_tol=PLANE_TOL):
+    """Exact (S, D) for field points in local coordinates; ``xi, eta`` shape (..., 4).
+
+    ``x, y, z, diameter`` broadcast against ``xi[..., 0]``.
+    """
+    u = xi - x[..., None]
+    v = eta - y[..., None]
+    du = jnp.roll(xi, -1, axis=-1) - xi
+    dv = jnp.roll(eta, -1, axis=-1) - eta
+    d2 = du * du + dv * dv
+    edge_ok = d2 > 0
+    d = _safe_sqrt(d2)
+    cross = u * dv - v * du  # a_k d_k: > 0 when the projected point is inside edge k
+    inside = jnp.all(cross >= 0, axis=-1)
+    on_panel = inside & (jnp.abs(z) <= plane_tol * diameter)
+    z = jnp.where(on_panel, 0.0, z)
+    z2 = z * z
+    r = _safe_sqrt(u * u + v * v + z2[..., None])
+    r_next = jnp.roll(r, -1, axis=-1)
+    s = r + r_next
+    den = s - d
+    ok = edge_ok & (den > 0)
+    log_ratio = jnp.log(jnp.where(ok, (s + d) / jnp.where(ok, den, 1.0), 1.0))
+    source_edges = jnp.sum(jnp.where(ok, cross * log_ratio / jnp.where(ok, d, 1.0), 0.0), axis=-1)
+
+    # solid angle of triangles (0,1,2) and (0,2,3), van Oosterom & Strackee
+    def dot(a, b):
+        return u[..., a] * u[..., b] + v[..., a] * v[..., b] + z2
+
+    r0, r1, r2, r3 = (r[..., k] for k in range(4))
+    d01, d02, d12, d03, d23 = dot(0, 1), dot(0, 2), dot(1, 2), dot(0, 3), dot(2, 3)
+    den1 = r0 * r1 * r2 + d01 * r2 + d02 * r1 + d12 * r0
+    den2 = r0 * r2 * r3 + d02 * r3 + d03 * r2 + d23 * r0
+    # twice the signed triangle areas (independent of the field point)
+    a1 = (xi[..., 1] - xi[..., 0]) * (eta[..., 2] - eta[..., 0]) - (
+        eta[..., 1] - eta[..., 0]
+    ) * (xi[..., 2] - xi[..., 0])
+    a2 = (xi[..., 2] - xi[..., 0]) * (eta[..., 3] - eta[..., 0]) - (
+        eta[..., 2] - eta[..., 0]
+    ) * (xi[..., 3] - xi[..., 0])
+    num1 = a1 * z
+    num2 = a2 * z
+    re = den1 * den2 - num1 * num2
+    im = num1 * den2 + num2 * den1
+    # arg(re + i im) = Omega/2 lies in [0, pi] for z >= 0 and in [-pi, 0] for z < 0 (the
+    # integrand z/R^3 has the sign of z). Rotating by -/+ pi/2 moves atan2's branch cut out
+    # of that range, so points near the panel (Omega/2 near +-pi) do not flip sign.
+    sign = jnp.where(z >= 0, 1.0, -1.0)
+    ang_ok = ((re != 0) | (im != 0)) & ~on_panel
+    half = sign * (0.5 * math.pi) + jnp.arctan2(
+        jnp.where(ang_ok, -sign * re, 1.0), jnp.where(ang_ok, sign * im, 1.0)
+    )
+    doublet = jnp.where(ang_ok, 2.0 * half, 0.0)
+    source = source_edges - z * doublet
+    return source, doublet
+
+
+def _to_local(points, geom: PanelGeometry):
+    rel = points - geom.centre
+    return (
+        jnp.sum(rel * geom.axis_l, axis=-1),
+        jnp.sum(rel * geom.axis_m, axis=-1),
+        jnp.sum(rel * geom.normal, axis=-1),
+    )
+
+
+def exact_influence(points, geom: PanelGeometry, *, plane_tol=PLANE_TOL):
+    """Exact ``(S, D)`` of panels ``geom`` at ``points (..., 3)`` (broadcasting leading axes).
+
+    Self-influence (point on the panel within ``plane_tol * diameter`` of its plane): the
+    finite source integral and the doublet principal value 0.
+    """
+    x, y, z = _to_local(jnp.asarray(points, jnp.float64), geom)
+    lc = geom.local_corners
+    return _exact_local(x, y, z, lc[..., 0], lc[..., 1], geom.diameter, plane_tol)
+
+
+def source_doublet_exact(points, corners, *, plane_tol=PLANE_TOL):
+    """Exact ``(S, D)`` of quadrilaterals ``corners (..., 4, 3)`` at ``points (..., 3)``."""
+    return exact_influence(points, panel_geometry(corners), plane_tol=plane_tol)
+
+
+# --------------------------------------------------------------------------- far kernel
+
+
+def _far_from_local(rl, rm, z, area, q_ll, q_lm, q_mm, r2_floor):
+    r2 = jnp.maximum(rl * rl + rm * rm + z * z, r2_floor)
+    inv_r2 = 1.0 / r2
+    inv_r = jnp.sqrt(inv_r2)
+    q = (q_ll * rl + 2.0 * q_lm * rm) * rl + q_mm * rm * rm
+    trace = q_ll + q_mm
+    qu = q * inv_r2
+    source = inv_r * (area + 0.5 * (3.0 * qu - trace) * inv_r2)
+    doublet = z * inv_r2 * inv_r * (area + 1.5 * (5.0 * qu - trace) * inv_r2)
+    return source, doublet
+
+
+def _far_r2_floor(geom: PanelGeometry):
+    # the far form is never used inside near_factor; clamping R^2 at (diameter/4)^2 keeps it
+    # finite (and differentiable) at the self pair; the near correction subtracts the same.
+    return (0.25 * geom.diameter) ** 2
+
+
+def far_influence(points, geom: PanelGeometry):
+    """Far-field ``(S, D)``: point source/doublet at the area centroid + quadrupole terms.
+
+    ``S ~ A/R + (3 r.Q.r - R^2 tr Q)/(2 R^5)``, ``D ~ A z/R^3 + 3 z (5 r.Q.r - R^2 tr Q)/(2 R^7)``.
+    ``R^2`` is floored at ``(diameter/4)^2`` (irrelevant where the form is used).
+    """
+    rel = jnp.asarray(points, jnp.float64) - geom.area_centroid
+    rl = jnp.sum(rel * geom.axis_l, axis=-1)
+    rm = jnp.sum(rel * geom.axis_m, axis=-1)
+    z = jnp.sum(rel * geom.normal, axis=-1)
+    qm = geom.second_moments
+    return _far_from_local(
+        rl, rm, z, geom.area, qm[..., 0], qm[..., 1], qm[..., 2], _far_r2_floor(geom)
+    )
+
+
+def source_doublet_far(points, corners):
+    """Far-field ``(S, D)`` of quadrilaterals ``corners (..., 4, 3)`` at ``points (..., 3)``."""
+    return far_influence(points, panel_geometry(corners))
+
+
+def blend_weight(rho2, near_factor=NEAR_FACTOR, far_factor=FAR_FACTOR):
+    """Weight of the exact form: 1 for rho <= near_factor, 0 for rho >= far_factor.
+
+    C2 (quintic smoothstep) in ``t = (rho^2 - near^2)/(far^2 - near^2)``; a function of
+    ``rho^2`` so no square root is differentiated at the self pair.
+    """
+    t = jnp.clip((rho2 - near_factor**2) / (far_factor**2 - near_factor**2), 0.0, 1.0)
+    return 1.0 - t * t * t * (t * (6.0 * t - 15.0) + 10.0)
+
+
+def blended_influence(points, geom: PanelGeometry, *, near_factor=NEAR_FACTOR,
+                      far_factor=FAR_FACTOR, plane_tol=PLANE_TOL):
+    """What the assembly returns for these pairs: ``far + w (exact - far)`` (pointwise)."""
+    s_far, d_far = far_influence(points, geom)
+    s_ex, d_ex = exact_influence(points, geom, plane_tol=plane_tol)
+    rel = jnp.asarray(points, jnp.float64) - geom.area_centroid
+    w = blend_weight(jnp.sum(rel * rel, axis=-1) / geom.diameter**2, near_factor, far_factor)
+    return s_far + w * (s_ex - s_far), d_far + w * (d_ex - d_far)
+
+
+# --------------------------------------------------------------------------- near pairs
+
+
+@pytree_dataclass
+class NearPairs:
+    """Padded list of (field point, panel) pairs that get the exact form.
+
+    ``field_index``, ``panel_index`` int32 arrays of static length (a size bucket);
+    ``valid`` float64 1/0 mask of the real entries (padding points at pair (0, 0)).
+    ``panel_index`` counts panels of the flattened ``corners`` (all group axes), so with
+    grouped corners ``(G, N, 4, 3)`` it is ``g * N + j``.
+    Static: the blend band and the shape the list was built for.
+    """
+
+    field_index: jax.Array
+    panel_index: jax.Array
+    valid: jax.Array
+    near_factor: float = static_field(default=NEAR_FACTOR)
+    far_factor: float = static_field(default=FAR_FACTOR)
+    n_fields: int = static_field(default=0)
+    n_panels: int = static_field(default=0)
+    count: int = static_field(default=0)
+
+
+def _bucket(n, minimum=256):
+    """Smallest size >= n of the form ceil(minimum * 2^(k/4)) rounded up to 256."""
+    size = minimum
+    k = 0
+    while size < n:
+        k += 1
+        size = int(math.ceil(minimum * 2.0 ** (k / 4.0) / 256.0) * 256)
+    return size
+
+
+def _near_pair_arrays(field_points, corners, radius_factor):
+    from scipy.spatial import cKDTree
+
+    pts = np.asarray(field_points, dtype=np.float64).reshape(-1, 3)
+    geom = jax.device_get(panel_geometry(np.asarray(corners, np.float64).reshape(-1, 4, 3)))
+    cen = np.asarray(geom.area_centroid)
+    diam = np.asarray(geom.diameter)
+    tree = cKDTree(pts)
+    lists = tree.query_ball_point(cen, r=radius_factor * diam)
+    counts = np.fromiter((len(x) for x in lists), dtype=np.int64, count=len(lists))
+    panel = np.repeat(np.arange(len(lists), dtype=np.int64), counts)
+    field = (
+        np.concatenate([np.asarray(x, np.int64) for x in lists]) if counts.sum() else
+        np.zeros(0, np.int64)
+    )
+    order = np.lexsort((panel, field))
+    return field[order], panel[order], pts, cen, diam
+
+
+def find_near_pairs(field_points, corners, *, near_factor=NEAR_FACTOR, far_factor=FAR_FACTOR,
+                    margin=NEAR_LIST_MARGIN, size=None) -> NearPairs:
+    """Pairs with ``|x - c_A| < far_factor (1 + margin) diameter`` (concrete arrays, not jit).
+
+    ``corners`` is ``(N, 4, 3)`` or grouped ``(..., N, 4, 3)`` (flattened panel index).
+    ``size``: pad to exactly this length (error if too small); default: a size bucket
+    (steps of 2^(1/4)) so that small geometry changes do not change the shape.
+    """
+    if not 0 < near_factor < far_factor:
+        raise ValueError(f"need 0 < near_factor < far_factor, got {near_factor}, {far_factor}")
+    field, panel, pts, _, _ = _near_pair_arrays(
+        field_points, corners, far_factor * (1.0 + margin)
+    )
+    n = len(field)
+    length = _bucket(n) if size is None else int(size)
+    if length < n:
+        raise ValueError(f"size={size} is smaller than the {n} near pairs found")
+    fi = np.zeros(length, np.int32)
+    pi = np.zeros(length, np.int32)
+    valid = np.zeros(length, np.float64)
+    fi[:n] = field
+    pi[:n] = panel
+    valid[:n] = 1.0
+    n_panels = int(np.prod(np.shape(corners)[:-2]))
+    return NearPairs(
+        field_index=jnp.asarray(fi),
+        panel_index=jnp.asarray(pi),
+        valid=jnp.asarray(valid),
+        near_factor=float(near_factor),
+        far_factor=float(far_factor),
+        n_fields=int(pts.shape[0]),
+        n_panels=n_panels,
+        count=int(n),
+    )
+
+
+def uncovered_pairs(near: NearPairs, field_points, corners) -> int:
+    """Number of pairs now inside ``far_factor`` that ``near`` lacks (concrete arrays).
+
+    Zero means the list built earlier is still exact for this geometry; otherwise rebuild it
+    (the assembled matrix would use the far form there, with its small blend-band error).
+    """
+    field, panel, _, _, _ = _near_pair_arrays(field_points, corners, near.far_factor)
+    n_panels = near.n_panels
+    have = np.asarray(near.field_index, np.int64)[: near.count] * n_panels + np.asarray(
+        near.panel_index, np.int64
+    )[: near.count]
+    need = field * n_panels + panel
+    return int(np.count_nonzero(~np.isin(need, have)))
+
+
+# --------------------------------------------------------------------------- assembly
+
+
+def _panel_soa(geom: PanelGeometry):
+    """Per-panel scalars of the far form in structure-of-arrays layout, each (P,)."""
+    c = geom.area_centroid
+    l, m, n = geom.axis_l, geom.axis_m, geom.normal
+    qm = geom.second_moments
+    return (
+        l[:, 0], l[:, 1], l[:, 2], jnp.sum(l * c, axis=-1),
+        m[:, 0], m[:, 1], m[:, 2], jnp.sum(m * c, axis=-1),
+        n[:, 0], n[:, 1], n[:, 2], jnp.sum(n * c, axis=-1),
+        geom.area, qm[:, 0], qm[:, 1], qm[:, 2], _far_r2_floor(geom),
+    )
+
+
+def _far_block(points, soa, groups, want_source):
+    """Far form for a block of field points ``(B, 3)`` against all panels, summed over groups.
+
+    Returns ``(S, D)`` of shape ``(B, N)`` (S is None when not wanted).
+    """
+    (l0, l1, l2, lc, m0, m1, m2, mc, n0, n1, n2, nc, area, qll, qlm, qmm, floor) = soa
+    x0 = points[:, 0:1]
+    x1 = points[:, 1:2]
+    x2 = points[:, 2:3]
+    rl = x0 * l0 + x1 * l1 + x2 * l2 - lc
+    rm = x0 * m0 + x1 * m1 + x2 * m2 - mc
+    z = x0 * n0 + x1 * n1 + x2 * n2 - nc
+    s, d = _far_from_local(rl, rm, z, area, qll, qlm, qmm, floor)
+    b = points.shape[0]
+    if groups > 1:
+        d = jnp.sum(d.reshape(b, groups, -1), axis=1)
+        if want_source:
+            s = jnp.sum(s.reshape(b, groups, -1), axis=1)
+    return (s if want_source else None), d
+
+
+def _default_batch(n_pairs_per_point, n_points):
+    return int(max(1, min(n_points, PAIRS_PER_CHUNK // max(1, n_pairs_per_point))))
+
+
+def _far_matrices(points, geom, groups, want_source, batch_size):
+    soa = _panel_soa(geom)
+    m = points.shape[0]
+    p = geom.area.shape[0]
+    b = _default_batch(p, m) if batch_size is None else int(batch_size)
+    b = max(1, min(b, m))
+    nb = -(-m // b)
+    pad = nb * b - m
+    padded = jnp.concatenate([points, jnp.broadcast_to(points[:1], (pad, 3))]) if pad else points
+
+    @jax.checkpoint
+    def block(pts):
+        s, d = _far_block(pts, soa, groups, want_source)
+        return (s, d) if want_source else d
+
+    out = jax.lax.map(block, padded.reshape(nb, b, 3))
+    n = p // groups
+    if want_source:
+        s, d = out
+        return s.reshape(nb * b, n)[:m], d.reshape(nb * b, n)[:m]
+    return None, out.reshape(nb * b, n)[:m]
+
+
+def _near_corrections(points, geom, near: NearPairs, want_source, pair_batch):
+    """``w (exact - far)`` for each listed pair, in chunks of ``pair_batch`` pairs."""
+    k = near.field_index.shape[0]
+    b = max(1, min(int(pair_batch), k))
+    nb = -(-k // b)
+    pad = nb * b - k
+    fi, pi, valid = near.field_index, near.panel_index, near.valid
+    if pad:
+        fi = jnp.concatenate([fi, jnp.zeros(pad, fi.dtype)])
+        pi = jnp.concatenate([pi, jnp.zeros(pad, pi.dtype)])
+        valid = jnp.concatenate([valid, jnp.zeros(pad, valid.dtype)])
+
+    @jax.checkpoint
+    def block(args):
+        f, j, ok = args
+        x = points[f]
+        g = jax.tree_util.tree_map(lambda a: a[j], geom)
+        s_far, d_far = far_influence(x, g)
+        s_ex, d_ex = exact_influence(x, g)
+        rel = x - g.area_centroid
+        w = ok * blend_weight(
+            jnp.sum(rel * rel, axis=-1) / g.diameter**2, near.near_factor, near.far_factor
+        )
+        if want_source:
+            return w * (s_ex - s_far), w * (d_ex - d_far)
+        return w * (d_ex - d_far)
+
+    out = jax.lax.map(block, (fi.reshape(nb, b), pi.reshape(nb, b), valid.reshape(nb, b)))
+    if want_source:
+        return out[0].reshape(-1)[:k], out[1].reshape(-1)[:k]
+    return None, out.reshape(-1)[:k]
+
+
+def _exact_matrices(points, geom, groups, want_source, batch_size):
+    m = points.shape[0]
+    p = geom.area.shape[0]
+    b = _default_batch(8 * p, m) if batch_size is None else int(batch_size)
+    b = max(1, min(b, m))
+    nb = -(-m // b)
+    pad = nb * b - m
+    padded = jnp.concatenate([points, jnp.broadcast_to(points[:1], (pad, 3))]) if pad else points
+    n = p // groups
+
+    @jax.checkpoint
+    def block(pts):
+        s, d = exact_influence(pts[:, None, :], geom)
+        s = jnp.sum(s.reshape(b, groups, n), axis=1)
+        d = jnp.sum(d.reshape(b, groups, n), axis=1)
+        return s, d
+
+    s, d = jax.lax.map(block, padded.reshape(nb, b, 3))
+    return s.reshape(nb * b, n)[:m], d.reshape(nb * b, n)[:m]
+
+
+def _assemble(field_points, corners, near, want_source, batch_size, pair_batch):
+    points = jnp.asarray(field_points, jnp.float64).reshape(-1, 3)
+    corners = jnp.asarray(corners, jnp.float64)
+    if corners.ndim < 3 or corners.shape[-2:] != (4, 3):
+        raise ValueError(f"corners must have shape (..., N, 4, 3), got {corners.shape}")
+    n = corners.shape[-3]
+    groups = int(np.prod(corners.shape[:-3])) if corners.ndim > 3 else 1
+    geom = panel_geometry(corners.reshape(-1, 4, 3))
+    if isinstance(near, str):
+        if near != "exact":
+            raise ValueError(f"near must be a NearPairs or 'exact', got {near!r}")
+        s, d = _exact_matrices(points, geom, groups, want_source, batch_size)
+        return (s, d) if want_source else d
+    if not isinstance(near, NearPairs):
+        raise TypeError(f"near must be a NearPairs (find_near_pairs) or 'exact', got {near!r}")
+    if near.n_fields != points.shape[0] or near.n_panels != groups * n:
+        raise ValueError(
+            f"near pairs were built for {near.n_fields} field points x {near.n_panels} panels, "
+            f"got {points.shape[0]} x {groups * n}"
+        )
+    s, d = _far_matrices(points, geom, groups, want_source, batch_size)
+    cs, cd = _near_corrections(points, geom, near, want_source, pair_batch)
+    col = near.panel_index % n
+    d = d.at[near.field_index, col].add(cd)
+    if want_source:
+        s = s.at[near.field_index, col].add(cs)
+        return s, d
+    return d
+
+
+def influence_matrices(field_points, corners, *, near, batch_size=None, pair_batch=4096):
+    """Source and doublet influence matrices ``(S (M, N), D (M, N))``.
+
+    ``S[i, j] = sum_g S(x_i, P_gj)``, ``D[i, j] = sum_g D(x_i, P_gj)`` (definitions in the
+    module docstring; no 4 pi). ``field_points (M, 3)``; ``corners (N, 4, 3)`` or grouped
+    ``(G1, ..., N, 4, 3)``: all leading group axes are summed (key-blade symmetry: blade
+    copies; wake: panels of one trailing-edge strip), without materialising the
+    ungrouped matrix.
+
+    ``near``: a :class:`NearPairs` from :func:`find_near_pairs` (built outside jit from the
+    same-shaped, concrete geometry): far form for all pairs, exact form blended in over the
+    band of ``near``; or the string ``"exact"``: exact formula for every pair (small
+    problems and tests). ``batch_size``: field points per chunk of the all-pairs pass
+    (default about 2^20 pairs per chunk); ``pair_batch``: near pairs per chunk.
+    Differentiable (reverse mode checkpointed per chunk) w.r.t. points and corners.
+    """
+    return _assemble(field_points, corners, near, True, batch_size, pair_batch)
+
+
+def doublet_matrix(field_points, corners, *, near, batch_size=None, pair_batch=4096):
+    """Doublet matrix ``D (M, N)`` only (e.g. the wake); see :func:`influence_matrices`."""
+    return _assemble(field_points, corners, near, False, batch_size, pair_batch)

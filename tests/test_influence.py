@@ -1,0 +1,368 @@
+"""Tests of the panel influence coefficients (diffprop.bem.influence).
+
+Reference values: tensor Gauss-Legendre quadrature of the same flat projected panel
+(diffprop.bem.influence_quadrature), closed forms (rectangle self term), and Gauss's theorem
+on closed polyhedra.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import diffprop  # noqa: F401  (float64)
+from diffprop.bem import influence as inf
+from diffprop.bem.influence_quadrature import projected_corners, quadrature_influence
+
+TWO_PI = 2 * np.pi
+
+SHAPES = {
+    "square": [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]],
+    "sheared_aspect8": [[0, 0, 0], [1, 0, 0], [4, 0.3, 0], [3, 0.3, 0]],
+    "trapezoid": [[0, 0, 0], [1, 0, 0], [0.7, 0.4, 0], [0.2, 0.4, 0]],
+    "triangle_c2_eq_c3": [[0, 0, 0], [1, 0, 0], [0.3, 1, 0], [0.3, 1, 0]],
+    "triangle_c0_eq_c1": [[0.2, 0.9, 0], [0.2, 0.9, 0], [0, 0, 0], [1, 0.1, 0]],
+    "twisted": [[0, 0, 0], [1, 0, 0.1], [1, 1, 0], [0, 1, 0.1]],
+}
+
+
+def _rotated(c, seed):
+    """Shape moved to a random orientation and position (tests frame independence)."""
+    rng = np.random.default_rng(seed)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    if np.linalg.det(q) < 0:
+        q[:, 0] *= -1
+    return np.asarray(c, float) @ q.T + rng.normal(size=3)
+
+
+def _geom(c):
+    g = inf.panel_geometry(c)
+    return (np.asarray(g.area_centroid), np.asarray(g.normal), float(g.diameter),
+            float(g.area), np.asarray(g.axis_l), np.asarray(g.axis_m))
+
+
+def _test_points(c, seed):
+    """Points at 0.3 to 3 diameters: random, in the plane, on edge-line extensions, and
+    beside corners (all >= 0.25 diameters from the panel, where 24x24x12^2 Gauss points
+    are accurate to ~1e-13)."""
+    rng = np.random.default_rng(seed)
+    cen, n, dm, _, l, m = _geom(c)
+    p, _ = projected_corners(c)
+    pts = []
+    for _ in range(12):  # random, rejected if too close to the panel
+        x = cen + rng.normal(size=3) * dm
+        if abs((x - cen) @ n) > 0.3 * dm or np.linalg.norm(x - cen) > 1.5 * dm:
+            pts.append(x)
+    for k in range(4):
+        a, b = p[k], p[(k + 1) % 4]
+        if np.linalg.norm(b - a) > 0:  # edge-line extension beyond b, in the plane
+            pts.append(b + 0.4 * dm * (b - a) / np.linalg.norm(b - a))
+        pts.append(a + 0.3 * dm * (a - cen) / np.linalg.norm(a - cen))  # beside a corner
+        pts.append(a + 0.3 * dm * n)  # above a corner
+    for ang in np.linspace(0, 2 * np.pi, 5)[:-1]:  # in the plane, outside
+        pts.append(cen + 1.6 * dm * (np.cos(ang) * l + np.sin(ang) * m))
+    return np.array(pts)
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_exact_matches_quadrature(name):
+    """Closed forms vs 24x24 cells x 12x12 Gauss points at >= 0.25 diameters: the quadrature
+    converges to ~1e-13 there, so 1e-11 relative (to max |S|, max |D| over the points)
+    tests the formulas, not the reference."""
+    c = _rotated(SHAPES[name], 3)
+    pts = _test_points(c, 4)
+    qs, qd = quadrature_influence(pts, c, subdivisions=24, order=12)
+    es, ed = inf.source_doublet_exact(pts, c)
+    assert np.max(np.abs(es - qs)) < 1e-11 * np.max(np.abs(qs))
+    assert np.max(np.abs(ed - qd)) < 1e-11 * np.max(np.abs(qd))
+
+
+def test_self_term_rectangle_closed_form():
+    """Source at the centre of an a x b rectangle: 2 a asinh(b/a) + 2 b asinh(a/b)
+    (direct integration); doublet principal value 0; exact to rounding."""
+    a, b = 2.0, 0.5
+    c = _rotated([[0, 0, 0], [a, 0, 0], [a, b, 0], [0, b, 0]], 5)
+    cen = c.mean(axis=0)
+    s, d = inf.source_doublet_exact(cen, c)
+    assert abs(float(s) - (2 * a * np.arcsinh(b / a) + 2 * b * np.arcsinh(a / b))) < 1e-13
+    assert float(d) == 0.0
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_limits_at_the_panel(name):
+    """D -> +-2 pi just above/below the centroid, 0 on it (PV) and in the plane outside;
+    S continuous across the panel (its z-derivative jumps by 4 pi, so at z = 1e-9 d the
+    change is ~1e-8)."""
+    c = _rotated(SHAPES[name], 6)
+    cen, n, dm, _, l, _ = _geom(c)
+    h = 1e-9 * dm
+    s0, d0 = inf.source_doublet_exact(cen, c)
+    sp, dp = inf.source_doublet_exact(cen + h * n, c)
+    sm, dm_ = inf.source_doublet_exact(cen - h * n, c)
+    assert float(d0) == 0.0
+    assert abs(float(dp) - TWO_PI) < 1e-6 and abs(float(dm_) + TWO_PI) < 1e-6
+    assert abs(float(sp) - float(s0)) < 1e-7 * float(s0)
+    assert abs(float(sm) - float(s0)) < 1e-7 * float(s0)
+    _, d_out = inf.source_doublet_exact(cen + 2.0 * dm * l, c)
+    assert float(d_out) == 0.0
+    # the self source term equals the limit of quadrature-free formula from slightly off-plane
+    # and is positive and finite
+    assert np.isfinite(float(s0)) and float(s0) > 0
+
+
+def test_far_point_source_limit():
+    """S -> A/R and D -> A z / R^3 at R = 1e4 diameters (quadrupole terms ~1e-8 relative)."""
+    c = _rotated(SHAPES["trapezoid"], 7)
+    cen, n, dm, area, _, _ = _geom(c)
+    x = cen + 1e4 * dm * (n + np.array([0.3, -0.2, 0.1])) / np.linalg.norm(
+        n + np.array([0.3, -0.2, 0.1])
+    )
+    r = x - cen
+    R = np.linalg.norm(r)
+    for fn in (inf.source_doublet_exact, inf.source_doublet_far):
+        s, d = fn(x, c)
+        assert abs(float(s) * R / area - 1) < 1e-7
+        assert abs(float(d) * R**3 / (area * (r @ n)) - 1) < 1e-6
+
+
+# measured max errors of the far form over 200 directions (docs/influence.md); asserted
+# bounds are these with ~30 % headroom: S relative, D relative to A/R^2.
+FAR_BOUNDS = {  # rho: (quads S, quads D, triangles S, triangles D)
+    3.0: (2.5e-4, 6.2e-4, 4.2e-4, 9.4e-4),
+    4.0: (1.0e-4, 2.5e-4, 1.7e-4, 4.0e-4),
+    6.0: (3.0e-5, 7.0e-5, 5.1e-5, 1.2e-4),
+}
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_far_field_accuracy(name):
+    """Far form vs quadrature on spheres of radius rho diameters about the area centroid."""
+    c = _rotated(SHAPES[name], 8)
+    cen, _, dm, area, _, _ = _geom(c)
+    rng = np.random.default_rng(9)
+    dirs = rng.normal(size=(60, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    tri = name.startswith("triangle")
+    for rho, bounds in FAR_BOUNDS.items():
+        pts = cen + rho * dm * dirs
+        qs, qd = quadrature_influence(pts, c, subdivisions=6, order=12)
+        fs, fd = inf.source_doublet_far(pts, c)
+        bs, bd = bounds[2:] if tri else bounds[:2]
+        assert np.max(np.abs(fs - qs) / qs) < bs, rho
+        assert np.max(np.abs(fd - qd)) / (area / (rho * dm) ** 2) < bd, rho
+
+
+# ----------------------------------------------------------------------- assembly
+
+
+def _sphere(nt=8, nph=16, radius=1.0):
+    """UV sphere, outward normals; pole rows are triangles (two coincident corners)."""
+    th = np.linspace(0, np.pi, nt + 1)
+    ph = np.linspace(0, 2 * np.pi, nph + 1)
+    t, p = np.meshgrid(th, ph, indexing="ij")
+    x = radius * np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
+    c = np.stack([x[:-1, :-1], x[1:, :-1], x[1:, 1:], x[:-1, 1:]], 2).reshape(-1, 4, 3)
+    return c
+
+
+def _cube(k=4):
+    """Closed cube [-1, 1]^3 with k x k panels per face, outward normals (planar panels)."""
+    s = np.linspace(-1, 1, k + 1)
+    a, b = np.meshgrid(s, s, indexing="ij")
+    faces = []
+    for axis in range(3):
+        for sign in (-1.0, 1.0):
+            pts = np.zeros(a.shape + (3,))
+            u, v = [i for i in range(3) if i != axis]
+            pts[..., axis] = sign
+            pts[..., u] = a
+            pts[..., v] = b
+            q = np.stack([pts[:-1, :-1], pts[1:, :-1], pts[1:, 1:], pts[:-1, 1:]], 2)
+            q = q.reshape(-1, 4, 3)
+            n = np.cross(q[:, 2] - q[:, 0], q[:, 3] - q[:, 1])
+            if n[0, axis] * sign < 0:
+                q = q[:, ::-1]
+            faces.append(q)
+    return np.concatenate(faces)
+
+
+def test_closed_cube_row_sums():
+    """Gauss: the closed polyhedron seen from a point on it subtends -2 pi (outward normals,
+    self PV 0). Flat panels make it exact: 1e-12 with near='exact'; the blended matrix is
+    off by at most the far-field error summed over the row (bound 2e-3)."""
+    c = _cube(4)
+    x = np.asarray(inf.panel_geometry(c).centre)
+    _, d = inf.influence_matrices(x, c, near="exact")
+    assert np.max(np.abs(np.sum(d, axis=1) + TWO_PI)) < 1e-12
+    near = inf.find_near_pairs(x, c)
+    _, d = inf.influence_matrices(x, c, near=near)
+    assert np.max(np.abs(np.sum(d, axis=1) + TWO_PI)) < 2e-3
+
+
+def test_sphere_row_sums_and_blend():
+    """UV sphere (non-planar quads + triangle poles): row sums of D -> -2 pi up to the gaps
+    left by projecting non-planar panels (< 2e-2 at 8 x 16); blended vs all-exact matrices
+    agree within the far-field bounds (S 4e-4 relative, D 1e-3 absolute)."""
+    c = _sphere()
+    x = np.asarray(inf.panel_geometry(c).centre)
+    near = inf.find_near_pairs(x, c)
+    s, d = jax.jit(lambda p, q: inf.influence_matrices(p, q, near=near))(x, c)
+    se, de = inf.influence_matrices(x, c, near="exact")
+    assert np.max(np.abs(np.sum(de, axis=1) + TWO_PI)) < 2e-2
+    assert np.max(np.abs(s - se) / se) < 4e-4
+    assert np.max(np.abs(d - de)) < 1e-3
+    assert np.max(np.abs(np.diag(np.asarray(d)))) < 1e-13  # self PV 0 (far - far rounding)
+
+
+def test_grouped_columns_and_doublet_matrix():
+    """Grouped corners (G, N, 4, 3) give the sum of the G separate matrices; doublet_matrix
+    equals the D of influence_matrices; batch size does not change the result."""
+    c = _sphere(6, 12)
+    rng = np.random.default_rng(10)
+    groups = np.stack([c, c + np.array([2.5, 0, 0]), c * 1.3 + np.array([0, 3.0, 0])])
+    x = np.asarray(inf.panel_geometry(c).centre) + 0.01 * rng.normal(size=(len(c), 3))
+    near = inf.find_near_pairs(x, groups)
+    s, d = inf.influence_matrices(x, groups, near=near, batch_size=7, pair_batch=100)
+    parts = [inf.influence_matrices(x, g, near=inf.find_near_pairs(x, g)) for g in groups]
+    assert np.allclose(s, sum(p[0] for p in parts), rtol=1e-13, atol=1e-13)
+    assert np.allclose(d, sum(p[1] for p in parts), rtol=1e-13, atol=1e-13)
+    d2 = inf.doublet_matrix(x, groups, near=near)
+    assert np.allclose(d2, d, rtol=1e-13, atol=1e-13)
+
+
+def test_near_pairs_cover_and_bucket():
+    """The list covers rho < far (1 + margin); moving a panel into the band of a pair
+    not in the list is reported by uncovered_pairs; size is a bucket >= count."""
+    c = _sphere(6, 12)
+    x = np.asarray(inf.panel_geometry(c).centre)
+    near = inf.find_near_pairs(x, c)
+    assert near.field_index.shape[0] >= near.count
+    assert inf.uncovered_pairs(near, x, c) == 0
+    far_point = np.array([[30.0, 0, 0]])
+    near1 = inf.find_near_pairs(far_point, c)
+    assert near1.count == 0
+    assert inf.uncovered_pairs(near1, np.array([[1.2, 0, 0]]), c) > 0
+
+
+# ----------------------------------------------------------------------- gradients
+
+
+def _grad_sum(points, corners):
+    def f(p, q):
+        s, d = inf.source_doublet_exact(p, q)
+        return jnp.sum(s) + jnp.sum(d)
+
+    return jax.grad(f, argnums=(0, 1))(points, corners)
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_gradients_finite_at_special_points(name):
+    """No NaN/inf: field point = own centroid (computed from the same corners), corner mean,
+    in the plane outside, on an edge-line extension, for every shape (incl. triangles)."""
+    c = jnp.asarray(_rotated(SHAPES[name], 11))
+    cen, n, dm, _, l, _ = _geom(np.asarray(c))
+
+    def own_centroid(q):
+        s, d = inf.source_doublet_exact(inf.panel_geometry(q).area_centroid, q)
+        return s + d
+
+    g = jax.grad(own_centroid)(c)
+    assert np.all(np.isfinite(g))
+    pts = jnp.asarray(np.stack([
+        np.asarray(c).mean(axis=0), cen, cen + 1.5 * dm * l, cen + 1e-12 * n,
+        np.asarray(c)[1] + 0.5 * (np.asarray(c)[1] - np.asarray(c)[0]),
+    ]))
+    gp, gc = _grad_sum(pts, jnp.broadcast_to(c, (len(pts), 4, 3)))
+    assert np.all(np.isfinite(gp)) and np.all(np.isfinite(gc))
+
+
+def test_assembly_gradients_finite_self_and_triangles():
+    """jax.grad of sum(S) + sum(D) of the blended sphere matrices (triangle poles, self
+    pairs with the collocation point computed from the corners) is finite."""
+    c = jnp.asarray(_sphere(6, 10))
+    near = inf.find_near_pairs(np.asarray(inf.panel_geometry(c).centre), c)
+
+    def f(q):
+        x = inf.panel_geometry(q).centre
+        s, d = inf.influence_matrices(x, q, near=near)
+        return jnp.sum(s) + jnp.sum(d)
+
+    g = jax.grad(f)(c)
+    assert np.all(np.isfinite(g))
+
+
+def _fd_check(f, x, seed, h=1e-5):
+    """Directional derivative: AD (jvp) vs central difference along a random direction."""
+    rng = np.random.default_rng(seed)
+    v = rng.normal(size=np.shape(x))
+    _, ad = jax.jvp(f, (x,), (jnp.asarray(v),))
+    fd = (f(x + h * v) - f(x - h * v)) / (2 * h)
+    return np.max(np.abs(ad - fd)) / np.max(np.abs(fd))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_exact_kernel_ad_vs_fd(seed):
+    """Exact S and D at random geometry (random quad, random near points incl. one in the
+    plane) vs central differences h = 1e-5 (truncation ~1e-10, rounding ~1e-11): 1e-6."""
+    rng = np.random.default_rng(seed)
+    c = np.array(SHAPES["square"], float) + 0.2 * rng.normal(size=(4, 3))
+    cen, n, dm, _, l, _ = _geom(c)
+    pts = cen + 0.8 * dm * rng.normal(size=(6, 3))
+    pts[0] = cen + 1.3 * dm * l  # in the plane
+    corners = jnp.broadcast_to(jnp.asarray(c), (6, 4, 3))
+
+    def f_corners(q):
+        s, d = inf.source_doublet_exact(pts, q)
+        return jnp.concatenate([s, d])
+
+    def f_points(p):
+        s, d = inf.source_doublet_exact(p, corners)
+        return jnp.concatenate([s, d])
+
+    assert _fd_check(f_corners, corners, seed) < 1e-6
+    assert _fd_check(f_points, jnp.asarray(pts), seed + 10) < 1e-6
+
+
+def test_assembly_ad_vs_fd_reverse_and_forward():
+    """Blended matrices of a perturbed sphere (pairs in every regime incl. the blend band):
+    reverse-mode gradient of a random linear functional vs central difference along a random
+    direction of the corners and of the field points: 1e-6 relative."""
+    rng = np.random.default_rng(12)
+    c0 = _sphere(6, 10) * np.array([1.0, 1.0, 2.5])
+    c0 = c0 + 0.02 * rng.normal(size=c0.shape)
+    x0 = np.asarray(inf.panel_geometry(c0).centre) + 0.05
+    near = inf.find_near_pairs(x0, c0)
+    ws = jnp.asarray(rng.normal(size=(len(x0), len(c0))))
+    wd = jnp.asarray(rng.normal(size=(len(x0), len(c0))))
+
+    def f(q, p):
+        s, d = inf.influence_matrices(p, q, near=near, batch_size=16)
+        return jnp.sum(ws * s) + jnp.sum(wd * d)
+
+    f = jax.jit(f)
+    gq, gp = jax.grad(f, argnums=(0, 1))(jnp.asarray(c0), jnp.asarray(x0))
+    vq = rng.normal(size=c0.shape)
+    vp = rng.normal(size=x0.shape)
+    h = 1e-5
+    fd_q = (f(c0 + h * vq, x0) - f(c0 - h * vq, x0)) / (2 * h)
+    fd_p = (f(c0, x0 + h * vp) - f(c0, x0 - h * vp)) / (2 * h)
+    assert abs(float(jnp.sum(gq * vq)) - fd_q) < 1e-6 * abs(fd_q)
+    assert abs(float(jnp.sum(gp * vp)) - fd_p) < 1e-6 * abs(fd_p)
+
+
+def test_blend_is_smooth_across_the_band():
+    """Along a ray from 2 to 5 diameters the blended S and D and their derivatives have no
+    jump at near_factor and far_factor: second differences on a fine grid stay small
+    (a value jump of the exact-far difference ~1e-4 would give a second difference ~1e-4,
+    a slope jump ~1e-4 * h)."""
+    c = jnp.asarray(_rotated(SHAPES["triangle_c2_eq_c3"], 13))
+    cen, n, dm, _, l, _ = _geom(np.asarray(c))
+    direction = (0.6 * l + 0.8 * n)
+    t = np.linspace(2.0, 5.0, 3001)
+    pts = cen + np.outer(t * dm, direction)
+    g = inf.panel_geometry(c)
+    s, d = inf.blended_influence(pts, g)
+    h = t[1] - t[0]
+    for v in (np.asarray(s), np.asarray(d)):
+        second = np.abs(np.diff(v, 2)) / h**2
+        assert np.max(second) < 10 * np.median(second) + 1e-3
