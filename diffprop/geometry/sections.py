@@ -39,7 +39,8 @@ Mean lines ``y / y_max`` and slope (:func:`meanline_shape`):
   closed-form a=0.8 line scaled by k = 0.979480 (least squares on the table's y, residual
   < 1e-6 c, slopes within 1e-4); for x >= 0.9 it is the table's straight segment,
   ``y = 0.24521 (1 - x)`` (CLi = 1); in between a cubic Hermite matching value and slope at both
-  ends (C1 overall). Normalised by the table maximum 0.06651 (CLi = 1).
+  ends (C1 overall). Normalised by its true maximum 0.066549 at x = 0.5153 (CLi = 1; A&vD
+  quote 0.06651, the value at the station x = 0.50).
 * ``"naca4"``: NACA 4-digit mean line with max-camber position p (default 0.4), A&vD eq. 6.4.
 * ``"parabolic"``: ``4 x (1 - x)`` (circular-arc camber in the thin-aerofoil limit).
 * ``"none"``: zero.
@@ -53,6 +54,7 @@ from __future__ import annotations
 import functools
 import math
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -98,7 +100,7 @@ _X_MIN_SLOPE = 1e-9
 _A08MOD_SCALE = 0.97948
 _A08MOD_LINE_SLOPE = 0.24521
 _A08MOD_BLEND = (0.85, 0.90)
-_A08MOD_YMAX = 0.06651
+_A08MOD_YMAX = _A08MOD_SCALE * 0.06794342387923517   # true max of the CLi = 1 line: 0.066549
 
 # Mean-line design constants at CLi = 1 (naca_meanline_constants.csv)
 _A08_ALPHA_DEG = None  # filled lazily from the closed form (1.5396 deg)
@@ -194,15 +196,16 @@ def _a08_raw(x):
 @functools.cache
 def _a08_max():
     """Max of the a=0.8 line at CLi = 1 (bisection on the slope): (x_max, y_max)."""
-    lo, hi = 0.3, 0.7
-    for _ in range(80):
-        mid = 0.5 * (lo + hi)
-        if float(_a08_raw(np.array(mid))[1]) > 0.0:
-            lo = mid
-        else:
-            hi = mid
-    x = 0.5 * (lo + hi)
-    return x, float(_a08_raw(np.array(x))[0])
+    with jax.ensure_compile_time_eval():
+        lo, hi = 0.3, 0.7
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            if float(_a08_raw(np.array(mid))[1]) > 0.0:
+                lo = mid
+            else:
+                hi = mid
+        x = 0.5 * (lo + hi)
+        return x, float(_a08_raw(np.array(x))[0])
 
 
 def _a08mod_raw(x):
@@ -212,8 +215,7 @@ def _a08mod_raw(x):
     y_line = _A08MOD_LINE_SLOPE * (1.0 - x)
     d_line = -_A08MOD_LINE_SLOPE * jnp.ones_like(x)
     x0, x1 = _A08MOD_BLEND
-    y0n, d0n = _a08_raw(np.array(x0))
-    y0, d0 = _A08MOD_SCALE * float(y0n), _A08MOD_SCALE * float(d0n)
+    y0, d0 = _A08MOD_BLEND_START
     y1, d1 = _A08MOD_LINE_SLOPE * (1.0 - x1), -_A08MOD_LINE_SLOPE
     h = x1 - x0
     t = jnp.clip((x - x0) / h, 0.0, 1.0)
@@ -227,6 +229,12 @@ def _a08mod_raw(x):
     y = jnp.where(x <= x0, y_front, jnp.where(x >= x1, y_line, y_mid))
     d = jnp.where(x <= x0, d_front, jnp.where(x >= x1, d_line, d_mid))
     return y, d
+
+
+with jax.ensure_compile_time_eval():
+    _A08MOD_BLEND_START = tuple(_A08MOD_SCALE * float(v)
+                                for v in _a08_raw(np.array(_A08MOD_BLEND[0])))
+    _a08_max()
 
 
 def meanline_shape(x_c, form: str = "a=0.8", *, naca4_camber_position: float = 0.4):
@@ -328,13 +336,18 @@ def thin_aerofoil_ideal(meanline: str, *, n: int = 400, naca4_camber_position: f
 
 @functools.cache
 def _per_unit_camber(meanline: str):
-    """(ideal angle in deg, CL_i) per unit max camber f/c."""
+    """(ideal angle in deg, CL_i) per unit max camber f/c (evaluated eagerly, also under jit)."""
+    with jax.ensure_compile_time_eval():
+        return _per_unit_camber_eager(meanline)
+
+
+def _per_unit_camber_eager(meanline: str):
     if meanline == "a=0.8":
         ymax = _a08_max()[1]
         alpha_deg = math.degrees(-_K * _H)          # A&vD: alpha_i = -CLi h / (2 pi (a + 1))
         return alpha_deg / ymax, 1.0 / ymax        # 1.5396 deg and 1 at f/c = 0.067943
     if meanline == "a=0.8mod":
-        return 1.40 / _A08MOD_YMAX, 1.0 / _A08MOD_YMAX   # A&vD tabulated, CLi = 1
+        return 1.40 / _A08MOD_YMAX, 1.0 / _A08MOD_YMAX   # A&vD: 1.40 deg at CLi = 1
     if meanline in ("naca4", "parabolic"):
         a, cl = thin_aerofoil_ideal(meanline)
         return math.degrees(a), cl
@@ -347,8 +360,9 @@ def ideal_angle_deg(meanline: str, f_c):
     """Ideal angle of attack (deg) of a mean line with max camber ratio ``f_c``.
 
     a=0.8: closed form ``alpha_i = -CLi h / (2 pi (a + 1))`` (A&vD eq. 4.27) = 1.5396 deg at
-    CLi = 1 (tabulated 1.54), i.e. 22.66 deg per unit f/c; a=0.8 (mod): tabulated 1.40 deg at
-    f/c = 0.06651; naca4 / parabolic: thin-aerofoil theory (0 for the parabolic arc).
+    CLi = 1 (tabulated 1.54), i.e. 22.66 deg per unit f/c; a=0.8 (mod): A&vD's 1.40 deg at
+    CLi = 1, i.e. at f/c = 0.066549 (the line's maximum); naca4 / parabolic: thin-aerofoil
+    theory (0 for the parabolic arc).
     Linear in ``f_c`` (naca_meanline_constants.csv).
     """
     return _per_unit_camber(meanline)[0] * jnp.asarray(f_c, dtype=float)
@@ -357,7 +371,7 @@ def ideal_angle_deg(meanline: str, f_c):
 def design_lift_coefficient(meanline: str, f_c):
     """Ideal (design) lift coefficient CL_i for max camber ratio ``f_c``.
 
-    a=0.8: ``CLi = f_c / 0.067943``; a=0.8 (mod): ``f_c / 0.06651``; parabolic: ``4 pi f_c``;
+    a=0.8: ``CLi = f_c / 0.067943``; a=0.8 (mod): ``f_c / 0.066549``; parabolic: ``4 pi f_c``;
     naca4: thin-aerofoil ``pi A1``.
     """
     return _per_unit_camber(meanline)[1] * jnp.asarray(f_c, dtype=float)
@@ -387,7 +401,8 @@ def _shape_integrals(form: str, trailing_edge: str, n: int = 32):
 
 @functools.cache
 def _cached_integrals(form: str, trailing_edge: str):
-    return tuple(float(v) for v in _shape_integrals(form, trailing_edge))
+    with jax.ensure_compile_time_eval():
+        return tuple(float(v) for v in _shape_integrals(form, trailing_edge))
 
 
 def thickness_area_factor(form: str = "naca66mod", trailing_edge: str = "close") -> float:
