@@ -25,6 +25,7 @@ your inputs once outside the traced function (:func:`check_condition`).
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -151,7 +152,7 @@ def resistance(hull: Hull, water: Water, speed_m_s, condition: Condition | None 
     check_condition(hull, condition, speed_m_s, source)
     name = condition.name if condition is not None else "submerged"
     speed = jnp.asarray(speed_m_s, dtype=float)
-    rho, nu = water.density_kg_m3, water.kinematic_viscosity_m2_s
+    rho = water.density_kg_m3
     length = hull.body.length_m
     area = hull_wetted_area(hull)
     dynamic_pressure = 0.5 * rho * speed**2
@@ -167,6 +168,18 @@ def resistance(hull: Hull, water: Water, speed_m_s, condition: Condition | None 
             wave_coefficient=nan, total_coefficient=ct, wetted_area_m2=area + 0.0 * speed,
             total_resistance_N=rt, effective_power_W=rt * speed, source="given", condition=name)
 
+    return _estimate(hull, water, speed, condition, name, gravity_m_s2)
+
+
+@partial(jax.jit, static_argnames=("name", "gravity_m_s2"))
+def _estimate(hull: Hull, water: Water, speed, condition: Condition | None, name: str,
+              gravity_m_s2: float) -> ResistanceResult:
+    """The estimate (jit-compiled once per pytree structure and speed shape)."""
+    rho, nu = water.density_kg_m3, water.kinematic_viscosity_m2_s
+    length = hull.body.length_m
+    area = hull_wetted_area(hull)
+    dynamic_pressure = 0.5 * rho * speed**2
+    fn = froude_number(speed, length, gravity_m_s2)
     rn = reynolds_number(speed, length, nu)
     cf = ittc57_friction_coefficient(rn)
     k = hull_form_factor(hull)

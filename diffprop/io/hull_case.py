@@ -39,6 +39,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -168,8 +169,10 @@ def _body_for_prismatic(sec: Section, length: float, diameter: float, cp: float,
         return myring_body(length, diameter, nose_share * ends, (1.0 - nose_share) * ends,
                            nose_index, tail_angle_deg)
 
+    cp_of_parallel_length = jax.jit(lambda b: prismatic_coefficient(body(b)))
+
     def residual(b):
-        return float(prismatic_coefficient(body(b))) - cp
+        return float(cp_of_parallel_length(b)) - cp
 
     cp_min = residual(0.0) + cp
     if cp < cp_min or cp >= 1.0:
