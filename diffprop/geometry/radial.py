@@ -43,6 +43,8 @@ Blade-table rules (:func:`interpolate_table`):
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -138,6 +140,7 @@ def pchip_evaluate(x, y, d, xq, *, derivative: bool = False):
     return value, slope
 
 
+@functools.partial(jax.jit, static_argnames=("derivative",))
 def pchip_interpolate(x, y, xq, *, derivative: bool = False):
     """Monotone C1 interpolation of (x, y) at ``xq`` (pchip; linear C1 extrapolation)."""
     y = jnp.asarray(y, dtype=float)
@@ -178,11 +181,13 @@ def _tip_scaled(r, y, rq):
     return _positive_extrapolated(r, g, rq), _safe_sqrt(1.0 - rq)
 
 
+@functools.partial(jax.jit, static_argnames=("zero_tip_chord",))
 def interpolate_table(table: BladeTable, r_R, *, hub_radius_ratio, zero_tip_chord: bool
                       ) -> BladeTable:
     """The blade table evaluated at query radii ``r_R`` (array), as a new :class:`BladeTable`.
 
-    Pure JAX, differentiable w.r.t. every table value (and the query radii). Rules (module
+    Pure JAX (jitted; ``zero_tip_chord`` static), differentiable w.r.t. every table value and
+    the query radii. Rules (module
     docstring): pchip for every distribution; chord and thickness as ``y / sqrt(1 - r/R)`` when
     ``zero_tip_chord`` (static bool; use :func:`has_zero_tip_chord` on a concrete table); C1
     continuation outside the table -- used only between the hub (``hub_radius_ratio``) and the
@@ -213,6 +218,7 @@ def interpolate_table(table: BladeTable, r_R, *, hub_radius_ratio, zero_tip_chor
     )
 
 
+@functools.partial(jax.jit, static_argnames=("zero_tip_chord",))
 def thickness_chord_ratio(table: BladeTable, r_R, *, hub_radius_ratio, zero_tip_chord: bool):
     """Section max-thickness / chord at ``r_R``, finite also at a zero-chord tip.
 
