@@ -65,6 +65,11 @@ def test_minimal_case_and_other_stage_conditions_are_skipped(tmp_path):
     assert list(hc.conditions) == ["submerged"]
 
 
+def test_case_without_water_section_is_sea_water_at_15C(tmp_path):
+    hc = load_hull_case(_case(tmp_path, {"water": _DELETE}))
+    assert hc.water.kind == "sea" and float(hc.water.temperature_C) == 15.0
+
+
 def test_displacement_mode(tmp_path):
     hc = load_hull_case(_case(tmp_path, {
         "hull": {"displacement_t": 120.0, "length_diameter_ratio": 6.14,
@@ -83,7 +88,6 @@ def test_displacement_mode(tmp_path):
     ({"hull.length_m": 3.0}, "L/D > 1"),
     ({"hull.length_m": _DELETE}, "exactly two"),
     ({"water.kind": _DELETE}, "missing key 'kind'"),
-    ({"water": _DELETE}, r"missing section \[water\]"),
     ({"conditions": _DELETE}, r"missing section \[conditions\]"),
     ({"hull.colour": "grey"}, "unknown key 'colour'"),
     ({"water.salinity": 35.0}, "unknown key 'salinity'"),

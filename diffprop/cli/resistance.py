@@ -93,7 +93,9 @@ def _summary(hc: HullCase) -> list[str]:
         f"{area_text}, volume {d['volume_m3']:.1f} m3 ({d['displacement_t']:.1f} t), "
         f"Cp = {d['prismatic_coefficient']:.3f}",
         f"water: {w.kind}, {float(w.temperature_C):g} C, rho = {float(w.density_kg_m3):.2f} kg/m3,"
-        f" nu = {float(w.kinematic_viscosity_m2_s):.5e} m2/s; form factor "
+        f" nu = {float(w.kinematic_viscosity_m2_s):.5e} m2/s"
+        + ("" if hc.case.has("water") else " (default: the case has no [water])")
+        + "; form factor "
         + ("Hoerner" if k is None else f"k = {float(k):g}")
         + f", CA = {float(hc.hull.correlation_allowance):g}",
     ]

@@ -6,7 +6,7 @@ allowed range; keys a table does not know are errors. The full key reference wit
 defaults is in ``docs/resistance.md``.
 
 ``[water]``: ``kind`` ("sea" | "fresh"), ``temperature_C`` (0..40), ``salinity_g_kg`` (sea only,
-0..42, default 35).
+0..42, default 35). Without a ``[water]`` section: sea water at 15 C.
 
 ``[hull]``: the size from exactly one of
 
@@ -94,7 +94,14 @@ class HullCase:
 
 
 # ---- water -------------------------------------------------------------------------------------
+DEFAULT_WATER = ("sea", 15.0)
+
+
 def load_water(case: Case) -> Water:
+    """``[water]``; a case without the section gets sea water at 15 C (:data:`DEFAULT_WATER`).
+    Where the section is written, ``kind`` and ``temperature_C`` are required."""
+    if not case.has("water"):
+        return water_properties(*DEFAULT_WATER)
     sec = case.section("water")
     kind = sec.choice("kind", WATER_KINDS)
     t_lo, t_hi = TEMPERATURE_RANGE_C
