@@ -80,3 +80,45 @@ def test_validity_limit_refuses_shallow_and_above_surface():
     for depth in (0.0, -1.0, float("nan")):
         with pytest.raises(CaseError, match="above the free surface"):
             check_wave_depth(3.5, depth)
+
+
+def _slender_spheroid(length, diameter, u, h, nodes=256):
+    """Slender-body source line of a spheroid: Q dx = U A'(x) dx, A = pi b^2 (1 - x^2/a^2)."""
+    a, b = length / 2, diameter / 2
+    t, w = np.polynomial.legendre.leggauss(nodes)
+    x = a * t
+    return float(source_line_wave_resistance(x, u * (-2 * math.pi * b * b * x / a**2) * a * w,
+                                             RHO, u, h))
+
+
+def test_havelock_spheroid_tends_to_the_sphere():
+    """As L/D -> 1 the spheroid's focal source line collapses to the sphere's dipole. Against
+    the closed form for the sphere of equal volume the ratio is 0.80, 0.953, 0.995 at
+    L/D = 1.1, 1.02, 1.002: asserted monotone and within 1 % at 1.002."""
+    from diffprop.hull.wave import spheroid_wave_resistance
+    ratios = []
+    for ld in (1.1, 1.02, 1.002):
+        d = 2.0
+        length = ld * d
+        u = 0.5 * math.sqrt(9.80665 * length)
+        radius = (length / 2 * (d / 2) ** 2) ** (1 / 3)
+        ratios.append(float(spheroid_wave_resistance(length, d, RHO, u, 2 * d))
+                      / havelock_sphere_closed_form(radius, RHO, u, 2 * d))
+    assert ratios[0] < ratios[1] < ratios[2]
+    assert ratios[2] == pytest.approx(1.0, abs=1e-2)
+
+
+@pytest.mark.parametrize("froude, depth_diameters", [(0.2, 1.5), (0.3, 1.5), (0.4, 2.0),
+                                                     (0.5, 2.0), (0.7, 3.0)])
+def test_slender_source_line_vs_exact_spheroid_at_L_D_6(froude, depth_diameters):
+    """The slender-body line (the body method) against Havelock's exact spheroid, L/D = 6.
+    Measured ratio 0.83-0.92: the slender line misses the added-mass part of the far-field
+    dipole, (1 + k11)^-2 = 0.915, and places the singularities on [-a, a] instead of the focal
+    segment. Asserted band: 0.80-1.0 (documented in docs/resistance.md)."""
+    from diffprop.hull.wave import spheroid_wave_resistance
+    length, diameter = 10.0, 10.0 / 6.0
+    u = froude * math.sqrt(9.80665 * length)
+    h = depth_diameters * diameter
+    exact = float(spheroid_wave_resistance(length, diameter, RHO, u, h))
+    ratio = _slender_spheroid(length, diameter, u, h) / exact
+    assert 0.80 < ratio < 1.0

@@ -99,6 +99,32 @@ def sphere_wave_resistance(radius_m, density_kg_m3, speed_m_s, depth_m,
     return 16.0 * jnp.pi * density_kg_m3 * kappa**2 * jnp.sum(w * integrand)
 
 
+def prolate_spheroid_added_mass(length_m, diameter_m):
+    """Longitudinal added-mass coefficient k11 of a prolate spheroid (Lamb 1932, sec. 373):
+    ``alpha0 = 2 (1 - e^2) / e^3 (artanh(e) - e)``, ``k11 = alpha0 / (2 - alpha0)``."""
+    e = jnp.sqrt(1.0 - (jnp.asarray(diameter_m) / jnp.asarray(length_m)) ** 2)
+    alpha0 = 2.0 * (1.0 - e * e) / e**3 * (jnp.arctanh(e) - e)
+    return alpha0 / (2.0 - alpha0)
+
+
+def spheroid_wave_resistance(length_m, diameter_m, density_kg_m3, speed_m_s, depth_m,
+                             gravity_m_s2=GRAVITY_M_S2, nodes=128):
+    """Wave resistance (N) of a prolate spheroid moving along its axis (Havelock 1931, "The wave
+    resistance of a spheroid", Proc. R. Soc. A 131): its exact singularity is a line of sources
+    between the foci (``|x| < c``, ``c = a e``) of density proportional to x, ``m(x) = -K x``, whose
+    dipole ``2 K c^3 / 3`` equals the far-field dipole ``U a b^2 (1 + k11) / 3``. Used to check
+    the slender-body source line; tends to the sphere's dipole as L/D -> 1."""
+    a = 0.5 * jnp.asarray(length_m, dtype=float)
+    b = 0.5 * jnp.asarray(diameter_m, dtype=float)
+    c = a * jnp.sqrt(1.0 - (b / a) ** 2)
+    k11 = prolate_spheroid_added_mass(length_m, diameter_m)
+    strength = speed_m_s * a * b * b * (1.0 + k11) / (2.0 * c**3)
+    t, w = np.polynomial.legendre.leggauss(nodes)
+    x = c * jnp.asarray(t)
+    flux = -4.0 * jnp.pi * strength * x * c * jnp.asarray(w)
+    return source_line_wave_resistance(x, flux, density_kg_m3, speed_m_s, depth_m, gravity_m_s2)
+
+
 def havelock_sphere_closed_form(radius_m, density_kg_m3, speed_m_s, depth_m,
                                 gravity_m_s2=GRAVITY_M_S2) -> float:
     """Havelock's submerged-sphere result in Bessel functions (float, SciPy; for validation):
