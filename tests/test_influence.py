@@ -125,12 +125,14 @@ def test_far_point_source_limit():
         assert abs(float(d) * R**3 / (area * (r @ n)) - 1) < 1e-6
 
 
-# measured max errors of the far form over 200 directions (docs/influence.md); asserted
-# bounds are these with ~30 % headroom: S relative, D relative to A/R^2.
-FAR_BOUNDS = {  # rho: (quads S, quads D, triangles S, triangles D)
-    3.0: (2.5e-4, 6.2e-4, 4.2e-4, 9.4e-4),
-    4.0: (1.0e-4, 2.5e-4, 1.7e-4, 4.0e-4),
-    6.0: (3.0e-5, 7.0e-5, 5.1e-5, 1.2e-4),
+# measured max errors of the far form (point + quadrupole + octupole) over 200 directions
+# and 6 shapes (docs/influence.md); asserted bounds are these with ~30 % headroom:
+# S relative, D relative to A/R^2. The error is O((d/R)^4) for every shape.
+FAR_BOUNDS = {  # rho: (S, D)
+    2.5: (1.7e-4, 6.0e-4),
+    3.0: (8.5e-5, 2.9e-4),
+    4.0: (2.7e-5, 9.0e-5),
+    6.0: (5.5e-6, 1.9e-5),
 }
 
 
@@ -142,12 +144,10 @@ def test_far_field_accuracy(name):
     rng = np.random.default_rng(9)
     dirs = rng.normal(size=(60, 3))
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-    tri = name.startswith("triangle")
-    for rho, bounds in FAR_BOUNDS.items():
+    for rho, (bs, bd) in FAR_BOUNDS.items():
         pts = cen + rho * dm * dirs
         qs, qd = quadrature_influence(pts, c, subdivisions=6, order=12)
         fs, fd = inf.source_doublet_far(pts, c)
-        bs, bd = bounds[2:] if tri else bounds[:2]
         assert np.max(np.abs(fs - qs) / qs) < bs, rho
         assert np.max(np.abs(fd - qd)) / (area / (rho * dm) ** 2) < bd, rho
 

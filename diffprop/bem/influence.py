@@ -105,8 +105,10 @@ class PanelGeometry:
     Fields: ``centre`` corner mean (plane reference point), ``axis_l``, ``axis_m``,
     ``normal`` (right-handed local frame, ``normal = l x m``), ``local_corners``
     ``(..., 4, 2)`` projected corners in (l, m) about ``centre``, ``area``,
-    ``area_centroid`` (3-D), ``second_moments`` ``(..., 3)`` = (Q_ll, Q_lm, Q_mm) about the area
-    centroid, ``diameter`` (largest corner-to-corner distance).
+    ``area_centroid`` (3-D), ``second_moments`` ``(..., 3)`` = (Q_ll, Q_lm, Q_mm) and
+    ``third_moments`` ``(..., 4)`` = (O_lll, O_llm, O_lmm, O_mmm) about the area centroid
+    (``Q_ab = int s_a s_b dS``, ``O_abc = int s_a s_b s_c dS``), ``diameter`` (largest
+    corner-to-corner distance).
     """
 
     centre: jax.Array
@@ -117,7 +119,27 @@ class PanelGeometry:
     area: jax.Array
     area_centroid: jax.Array
     second_moments: jax.Array
+    third_moments: jax.Array
     diameter: jax.Array
+
+
+def _polygon_moment(x, y, p, q):
+    """``int x^p y^q dA`` over the polygon with vertices ``(x, y)[..., k]`` (Green's theorem).
+
+    ``p! q!/(p+q+2)! sum_k cr_k sum_ij C(i+j, i) C(p+q-i-j, p-i) x_k^i x_k+1^(p-i)
+    y_k^j y_k+1^(q-j)`` with ``cr_k = x_k y_k+1 - x_k+1 y_k`` (e.g. Steger 1996, "On the
+    calculation of arbitrary moments of polygons"); exact for any simple polygon.
+    """
+    x1 = jnp.roll(x, -1, axis=-1)
+    y1 = jnp.roll(y, -1, axis=-1)
+    cr = x * y1 - x1 * y
+    acc = 0.0
+    for i in range(p + 1):
+        for j in range(q + 1):
+            coef = math.comb(i + j, i) * math.comb(p + q - i - j, p - i)
+            acc = acc + coef * x**i * x1 ** (p - i) * y**j * y1 ** (q - j)
+    scale = math.factorial(p) * math.factorial(q) / math.factorial(p + q + 2)
+    return scale * jnp.sum(cr * acc, axis=-1)
 
 
 def panel_geometry(corners) -> PanelGeometry:
@@ -138,21 +160,16 @@ def panel_geometry(corners) -> PanelGeometry:
     rel = corners - centre[..., None, :]
     xi = jnp.sum(rel * axis_l[..., None, :], axis=-1)
     eta = jnp.sum(rel * axis_m[..., None, :], axis=-1)
-    xi1 = jnp.roll(xi, -1, axis=-1)
-    eta1 = jnp.roll(eta, -1, axis=-1)
-    cr = xi * eta1 - xi1 * eta
-    area = 0.5 * jnp.sum(cr, axis=-1)
+    area = _polygon_moment(xi, eta, 0, 0)
     safe_area = jnp.where(area != 0, area, 1.0)
-    mx = jnp.sum((xi + xi1) * cr, axis=-1) / 6.0
-    my = jnp.sum((eta + eta1) * cr, axis=-1) / 6.0
-    cx = mx / safe_area
-    cy = my / safe_area
-    ixx = jnp.sum((xi * xi + xi * xi1 + xi1 * xi1) * cr, axis=-1) / 12.0
-    iyy = jnp.sum((eta * eta + eta * eta1 + eta1 * eta1) * cr, axis=-1) / 12.0
-    ixy = jnp.sum((xi * eta1 + 2 * xi * eta + 2 * xi1 * eta1 + xi1 * eta) * cr, axis=-1) / 24.0
-    q_ll = ixx - area * cx * cx
-    q_lm = ixy - area * cx * cy
-    q_mm = iyy - area * cy * cy
+    cx = _polygon_moment(xi, eta, 1, 0) / safe_area
+    cy = _polygon_moment(xi, eta, 0, 1) / safe_area
+    sx = xi - cx[..., None]  # corners about the area centroid
+    sy = eta - cy[..., None]
+    q_ll = _polygon_moment(sx, sy, 2, 0)
+    q_lm = _polygon_moment(sx, sy, 1, 1)
+    q_mm = _polygon_moment(sx, sy, 0, 2)
+    third = [_polygon_moment(sx, sy, 3 - k, k) for k in range(4)]
     area_centroid = centre + cx[..., None] * axis_l + cy[..., None] * axis_m
     pairs = [(0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3)]
     dist = jnp.stack([_safe_norm(corners[..., a, :] - corners[..., b, :]) for a, b in pairs])
@@ -166,6 +183,7 @@ def panel_geometry(corners) -> PanelGeometry:
         area=area,
         area_centroid=area_centroid,
         second_moments=jnp.stack([q_ll, q_lm, q_mm], axis=-1),
+        third_moments=jnp.stack(third, axis=-1),
         diameter=diameter,
     )
 
@@ -173,48 +191,94 @@ def panel_geometry(corners) -> PanelGeometry:
 # --------------------------------------------------------------------------- exact kernel
 
 
-def _exact_local(x, y, z, xi, eta, diameter, plane_tol=PLANE_TOL):
-    """Exact (S, D) for field points in local coordinates; ``xi, eta`` shape (..., 4).
+_NEAR_COLUMNS = (
+    "c0", "c1", "c2", "l0", "l1", "l2", "m0", "m1", "m2", "n0", "n1", "n2",
+    "xi0", "xi1", "xi2", "xi3", "eta0", "eta1", "eta2", "eta3",
+    "d0", "d1", "d2", "d3", "inv_d0", "inv_d1", "inv_d2", "inv_d3", "a012", "a023",
+    "cx", "cy", "area", "qll", "qlm", "qmm", "olll", "ollm", "olmm", "ommm", "diam",
+)
+_MOMENT_COLUMNS = ("area", "qll", "qlm", "qmm", "olll", "ollm", "olmm", "ommm")
 
-    ``x, y, z, diameter`` broadcast against ``xi[..., 0]``.
-    """
-    u = xi - x[..., None]
-    v = eta - y[..., None]
-    du = jnp.roll(xi, -1, axis=-1) - xi
-    dv = jnp.roll(eta, -1, axis=-1) - eta
-    d2 = du * du + dv * dv
-    edge_ok = d2 > 0
-    d = _safe_sqrt(d2)
-    cross = u * dv - v * du  # a_k d_k: > 0 when the projected point is inside edge k
-    inside = jnp.all(cross >= 0, axis=-1)
-    on_panel = inside & (jnp.abs(z) <= plane_tol * diameter)
+
+def _panel_table(geom: PanelGeometry) -> dict:
+    """Per-panel scalars used by the exact and far kernels (arrays shaped like ``area``)."""
+    lc = geom.local_corners
+    xi = [lc[..., k, 0] for k in range(4)]
+    eta = [lc[..., k, 1] for k in range(4)]
+    t = {}
+    for a, name in enumerate("012"):
+        t["c" + name] = geom.centre[..., a]
+        t["l" + name] = geom.axis_l[..., a]
+        t["m" + name] = geom.axis_m[..., a]
+        t["n" + name] = geom.normal[..., a]
+    for k in range(4):
+        t[f"xi{k}"] = xi[k]
+        t[f"eta{k}"] = eta[k]
+        du = xi[(k + 1) % 4] - xi[k]
+        dv = eta[(k + 1) % 4] - eta[k]
+        d2 = du * du + dv * dv
+        ok = d2 > 0
+        d = _safe_sqrt(d2)
+        t[f"d{k}"] = d
+        t[f"inv_d{k}"] = jnp.where(ok, 1.0 / jnp.where(ok, d, 1.0), 0.0)
+    # twice the signed areas of triangles (0, 1, 2) and (0, 2, 3)
+    t["a012"] = (xi[1] - xi[0]) * (eta[2] - eta[0]) - (eta[1] - eta[0]) * (xi[2] - xi[0])
+    t["a023"] = (xi[2] - xi[0]) * (eta[3] - eta[0]) - (eta[2] - eta[0]) * (xi[3] - xi[0])
+    rel = geom.area_centroid - geom.centre
+    t["cx"] = jnp.sum(rel * geom.axis_l, axis=-1)
+    t["cy"] = jnp.sum(rel * geom.axis_m, axis=-1)
+    for c, value in zip(_MOMENT_COLUMNS, _moments(geom), strict=True):
+        t[c] = value
+    t["diam"] = geom.diameter
+    return t
+
+
+def _local_coords(x0, x1, x2, t):
+    """Field point components -> panel-local (x, y, z) about the corner mean."""
+    r0 = x0 - t["c0"]
+    r1 = x1 - t["c1"]
+    r2 = x2 - t["c2"]
+    return (
+        r0 * t["l0"] + r1 * t["l1"] + r2 * t["l2"],
+        r0 * t["m0"] + r1 * t["m1"] + r2 * t["m2"],
+        r0 * t["n0"] + r1 * t["n1"] + r2 * t["n2"],
+    )
+
+
+def _exact_from_table(x, y, z, t, plane_tol=PLANE_TOL):
+    """Exact (S, D) at local coordinates (x, y, z); all arrays broadcast elementwise."""
+    u = [t[f"xi{k}"] - x for k in range(4)]
+    v = [t[f"eta{k}"] - y for k in range(4)]
+    cross = []
+    for k in range(4):
+        kn = (k + 1) % 4
+        du = t[f"xi{kn}"] - t[f"xi{k}"]
+        dv = t[f"eta{kn}"] - t[f"eta{k}"]
+        cross.append(u[k] * dv - v[k] * du)  # a_k d_k: > 0 when inside edge k
+    inside = (cross[0] >= 0) & (cross[1] >= 0) & (cross[2] >= 0) & (cross[3] >= 0)
+    on_panel = inside & (jnp.abs(z) <= plane_tol * t["diam"])
     z = jnp.where(on_panel, 0.0, z)
     z2 = z * z
-    r = _safe_sqrt(u * u + v * v + z2[..., None])
-    r_next = jnp.roll(r, -1, axis=-1)
-    s = r + r_next
-    den = s - d
-    ok = edge_ok & (den > 0)
-    log_ratio = jnp.log(jnp.where(ok, (s + d) / jnp.where(ok, den, 1.0), 1.0))
-    source_edges = jnp.sum(jnp.where(ok, cross * log_ratio / jnp.where(ok, d, 1.0), 0.0), axis=-1)
+    r = [_safe_sqrt(u[k] * u[k] + v[k] * v[k] + z2) for k in range(4)]
+    source = 0.0
+    for k in range(4):
+        s = r[k] + r[(k + 1) % 4]
+        d = t[f"d{k}"]
+        den = s - d
+        ok = den > 0
+        log_ratio = jnp.log(jnp.where(ok, (s + d) / jnp.where(ok, den, 1.0), 1.0))
+        source = source + cross[k] * t[f"inv_d{k}"] * log_ratio
 
     # solid angle of triangles (0,1,2) and (0,2,3), van Oosterom & Strackee
     def dot(a, b):
-        return u[..., a] * u[..., b] + v[..., a] * v[..., b] + z2
+        return u[a] * u[b] + v[a] * v[b] + z2
 
-    r0, r1, r2, r3 = (r[..., k] for k in range(4))
-    d01, d02, d12, d03, d23 = dot(0, 1), dot(0, 2), dot(1, 2), dot(0, 3), dot(2, 3)
-    den1 = r0 * r1 * r2 + d01 * r2 + d02 * r1 + d12 * r0
-    den2 = r0 * r2 * r3 + d02 * r3 + d03 * r2 + d23 * r0
-    # twice the signed triangle areas (independent of the field point)
-    a1 = (xi[..., 1] - xi[..., 0]) * (eta[..., 2] - eta[..., 0]) - (
-        eta[..., 1] - eta[..., 0]
-    ) * (xi[..., 2] - xi[..., 0])
-    a2 = (xi[..., 2] - xi[..., 0]) * (eta[..., 3] - eta[..., 0]) - (
-        eta[..., 2] - eta[..., 0]
-    ) * (xi[..., 3] - xi[..., 0])
-    num1 = a1 * z
-    num2 = a2 * z
+    r0, r1, r2, r3 = r
+    d02 = dot(0, 2)
+    den1 = r0 * r1 * r2 + dot(0, 1) * r2 + d02 * r1 + dot(1, 2) * r0
+    den2 = r0 * r2 * r3 + d02 * r3 + dot(0, 3) * r2 + dot(2, 3) * r0
+    num1 = t["a012"] * z
+    num2 = t["a023"] * z
     re = den1 * den2 - num1 * num2
     im = num1 * den2 + num2 * den1
     # arg(re + i im) = Omega/2 lies in [0, pi] for z >= 0 and in [-pi, 0] for z < 0 (the
@@ -226,17 +290,7 @@ def _exact_local(x, y, z, xi, eta, diameter, plane_tol=PLANE_TOL):
         jnp.where(ang_ok, -sign * re, 1.0), jnp.where(ang_ok, sign * im, 1.0)
     )
     doublet = jnp.where(ang_ok, 2.0 * half, 0.0)
-    source = source_edges - z * doublet
-    return source, doublet
-
-
-def _to_local(points, geom: PanelGeometry):
-    rel = points - geom.centre
-    return (
-        jnp.sum(rel * geom.axis_l, axis=-1),
-        jnp.sum(rel * geom.axis_m, axis=-1),
-        jnp.sum(rel * geom.normal, axis=-1),
-    )
+    return source - z * doublet, doublet
 
 
 def exact_influence(points, geom: PanelGeometry, *, plane_tol=PLANE_TOL):
@@ -245,9 +299,10 @@ def exact_influence(points, geom: PanelGeometry, *, plane_tol=PLANE_TOL):
     Self-influence (point on the panel within ``plane_tol * diameter`` of its plane): the
     finite source integral and the doublet principal value 0.
     """
-    x, y, z = _to_local(jnp.asarray(points, jnp.float64), geom)
-    lc = geom.local_corners
-    return _exact_local(x, y, z, lc[..., 0], lc[..., 1], geom.diameter, plane_tol)
+    p = jnp.asarray(points, jnp.float64)
+    t = _panel_table(geom)
+    x, y, z = _local_coords(p[..., 0], p[..., 1], p[..., 2], t)
+    return _exact_from_table(x, y, z, t, plane_tol)
 
 
 def source_doublet_exact(points, corners, *, plane_tol=PLANE_TOL):
@@ -258,16 +313,34 @@ def source_doublet_exact(points, corners, *, plane_tol=PLANE_TOL):
 # --------------------------------------------------------------------------- far kernel
 
 
-def _far_from_local(rl, rm, z, area, q_ll, q_lm, q_mm, r2_floor):
-    r2 = jnp.maximum(rl * rl + rm * rm + z * z, r2_floor)
-    inv_r2 = 1.0 / r2
-    inv_r = jnp.sqrt(inv_r2)
+def _far_from_local(rl, rm, z, mom, r2_floor):
+    """Multipole form to third order; ``mom = (A, Q_ll, Q_lm, Q_mm, O_lll, O_llm, O_lmm, O_mmm)``.
+
+    With ``u = 1/R^2``, ``q = r.Q.r``, ``T = tr Q``, ``C = int (r.s)^3 dS``,
+    ``V = int |s|^2 s dS``: ``S = R^-1 [A + u (3 q u - T)/2 + u^2 (5 C u - 3 r.V)/2]`` and
+    ``D = -n.grad S = z u R^-1 [A + 3 u (5 q u - T)/2 + 5 u^2 (7 C u - 3 r.V)/2]``.
+    """
+    area, q_ll, q_lm, q_mm, o_lll, o_llm, o_lmm, o_mmm = mom
+    inv_r = jax.lax.rsqrt(jnp.maximum(rl * rl + rm * rm + z * z, r2_floor))
+    u = inv_r * inv_r
     q = (q_ll * rl + 2.0 * q_lm * rm) * rl + q_mm * rm * rm
     trace = q_ll + q_mm
-    qu = q * inv_r2
-    source = inv_r * (area + 0.5 * (3.0 * qu - trace) * inv_r2)
-    doublet = z * inv_r2 * inv_r * (area + 1.5 * (5.0 * qu - trace) * inv_r2)
+    cube = (o_lll * rl + 3.0 * o_llm * rm) * rl * rl + (3.0 * o_lmm * rl + o_mmm * rm) * rm * rm
+    r_dot_v = (o_lll + o_lmm) * rl + (o_llm + o_mmm) * rm
+    qu = q * u
+    cu = cube * u
+    source = inv_r * (area + u * (0.5 * (3.0 * qu - trace) + u * 0.5 * (5.0 * cu - 3.0 * r_dot_v)))
+    doublet = (z * u * inv_r) * (
+        area + u * (1.5 * (5.0 * qu - trace) + u * 2.5 * (7.0 * cu - 3.0 * r_dot_v))
+    )
     return source, doublet
+
+
+def _moments(geom: PanelGeometry):
+    qm = geom.second_moments
+    om = geom.third_moments
+    return (geom.area, qm[..., 0], qm[..., 1], qm[..., 2],
+            om[..., 0], om[..., 1], om[..., 2], om[..., 3])
 
 
 def _far_r2_floor(geom: PanelGeometry):
@@ -277,19 +350,16 @@ def _far_r2_floor(geom: PanelGeometry):
 
 
 def far_influence(points, geom: PanelGeometry):
-    """Far-field ``(S, D)``: point source/doublet at the area centroid + quadrupole terms.
+    """Far-field ``(S, D)``: point source/doublet at the area centroid + second- and
+    third-moment (quadrupole, octupole) terms, see the module docstring.
 
-    ``S ~ A/R + (3 r.Q.r - R^2 tr Q)/(2 R^5)``, ``D ~ A z/R^3 + 3 z (5 r.Q.r - R^2 tr Q)/(2 R^7)``.
     ``R^2`` is floored at ``(diameter/4)^2`` (irrelevant where the form is used).
     """
     rel = jnp.asarray(points, jnp.float64) - geom.area_centroid
     rl = jnp.sum(rel * geom.axis_l, axis=-1)
     rm = jnp.sum(rel * geom.axis_m, axis=-1)
     z = jnp.sum(rel * geom.normal, axis=-1)
-    qm = geom.second_moments
-    return _far_from_local(
-        rl, rm, z, geom.area, qm[..., 0], qm[..., 1], qm[..., 2], _far_r2_floor(geom)
-    )
+    return _far_from_local(rl, rm, z, _moments(geom), _far_r2_floor(geom))
 
 
 def source_doublet_far(points, corners):
@@ -428,12 +498,11 @@ def _panel_soa(geom: PanelGeometry):
     """Per-panel scalars of the far form in structure-of-arrays layout, each (P,)."""
     c = geom.area_centroid
     l, m, n = geom.axis_l, geom.axis_m, geom.normal
-    qm = geom.second_moments
     return (
         l[:, 0], l[:, 1], l[:, 2], jnp.sum(l * c, axis=-1),
         m[:, 0], m[:, 1], m[:, 2], jnp.sum(m * c, axis=-1),
         n[:, 0], n[:, 1], n[:, 2], jnp.sum(n * c, axis=-1),
-        geom.area, qm[:, 0], qm[:, 1], qm[:, 2], _far_r2_floor(geom),
+        _moments(geom), _far_r2_floor(geom),
     )
 
 
@@ -442,14 +511,14 @@ def _far_block(points, soa, groups, want_source):
 
     Returns ``(S, D)`` of shape ``(B, N)`` (S is None when not wanted).
     """
-    (l0, l1, l2, lc, m0, m1, m2, mc, n0, n1, n2, nc, area, qll, qlm, qmm, floor) = soa
+    (l0, l1, l2, lc, m0, m1, m2, mc, n0, n1, n2, nc, mom, floor) = soa
     x0 = points[:, 0:1]
     x1 = points[:, 1:2]
     x2 = points[:, 2:3]
     rl = x0 * l0 + x1 * l1 + x2 * l2 - lc
     rm = x0 * m0 + x1 * m1 + x2 * m2 - mc
     z = x0 * n0 + x1 * n1 + x2 * n2 - nc
-    s, d = _far_from_local(rl, rm, z, area, qll, qlm, qmm, floor)
+    s, d = _far_from_local(rl, rm, z, mom, floor)
     b = points.shape[0]
     if groups > 1:
         d = jnp.sum(d.reshape(b, groups, -1), axis=1)
@@ -486,7 +555,10 @@ def _far_matrices(points, geom, groups, want_source, batch_size):
 
 
 def _near_corrections(points, geom, near: NearPairs, want_source, pair_batch):
-    """``w (exact - far)`` for each listed pair, in chunks of ``pair_batch`` pairs."""
+    """``w (exact - far)`` for each listed pair, in chunks of ``pair_batch`` pairs.
+
+    The per-panel scalars are packed in one (P, F) table so that each pair gathers one row.
+    """
     k = near.field_index.shape[0]
     b = max(1, min(int(pair_batch), k))
     nb = -(-k // b)
@@ -496,18 +568,23 @@ def _near_corrections(points, geom, near: NearPairs, want_source, pair_batch):
         fi = jnp.concatenate([fi, jnp.zeros(pad, fi.dtype)])
         pi = jnp.concatenate([pi, jnp.zeros(pad, pi.dtype)])
         valid = jnp.concatenate([valid, jnp.zeros(pad, valid.dtype)])
+    t_all = _panel_table(geom)
+    packed = jnp.stack([t_all[c] for c in _NEAR_COLUMNS], axis=1)
 
     @jax.checkpoint
     def block(args):
         f, j, ok = args
         x = points[f]
-        g = jax.tree_util.tree_map(lambda a: a[j], geom)
-        s_far, d_far = far_influence(x, g)
-        s_ex, d_ex = exact_influence(x, g)
-        rel = x - g.area_centroid
-        w = ok * blend_weight(
-            jnp.sum(rel * rel, axis=-1) / g.diameter**2, near.near_factor, near.far_factor
-        )
+        rows = packed[j]
+        t = {c: rows[:, a] for a, c in enumerate(_NEAR_COLUMNS)}
+        xl, yl, zl = _local_coords(x[:, 0], x[:, 1], x[:, 2], t)
+        s_ex, d_ex = _exact_from_table(xl, yl, zl, t)
+        rl = xl - t["cx"]
+        rm = yl - t["cy"]
+        mom = tuple(t[c] for c in _MOMENT_COLUMNS)
+        s_far, d_far = _far_from_local(rl, rm, zl, mom, (0.25 * t["diam"]) ** 2)
+        rho2 = (rl * rl + rm * rm + zl * zl) / (t["diam"] * t["diam"])
+        w = ok * blend_weight(rho2, near.near_factor, near.far_factor)
         if want_source:
             return w * (s_ex - s_far), w * (d_ex - d_far)
         return w * (d_ex - d_far)

@@ -1,0 +1,139 @@
+"""Benchmark of the influence-coefficient assembly (diffprop.bem.influence).
+
+    python benchmarks/influence.py [--quick] [--json FILE]
+
+Geometry: a synthetic 3-bladed propeller at PROPAN's DTMB 4119 panel counts (per blade
+40 chordwise per side x 40 radial = 3 200 panels, hub sector 16 x 72 = 1 152, wake
+40 radial x 160 streamwise), so M = 4 352 collocation points, N = 3 x 4 352 = 13 056 body
+panels and 19 200 wake panels; ``--quick`` halves every count (about 16x less work).
+Reported: ns per panel pair = assembly wall time / (field points x panels), compile time
+separately, the near-pair count and the time of the near (exact) part alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+import jax
+import numpy as np
+
+import diffprop  # noqa: F401
+from diffprop.bem import influence as inf
+
+
+def _grid_quads(nodes):
+    """(I+1, J+1, 3) node grid -> (I*J, 4, 3) panels, corners (i,j),(i+1,j),(i+1,j+1),(i,j+1)."""
+    c = np.stack([nodes[:-1, :-1], nodes[1:, :-1], nodes[1:, 1:], nodes[:-1, 1:]], axis=2)
+    return c.reshape(-1, 4, 3)
+
+
+def synthetic_propeller(nc=40, mc=40, nhx=16, nht=72, nw=160, blades=3):
+    """Key blade + hub sector (K, 4, 3), all copies (Z, K, 4, 3), wake copies (Z, NW, MC, 4, 3)."""
+    rh, pitch = 0.2, 1.0
+    s = 0.5 * (1 - np.cos(np.linspace(0, np.pi, mc + 1)))
+    r = rh + (0.995 - rh) * s
+    phi = np.arctan(pitch / (2 * np.pi * r))
+    chord = 0.5 * np.sqrt(np.clip(1.05 - r**2, 0.0, None)) + 0.05
+    u = 0.5 * (1 - np.cos(np.linspace(0, np.pi, nc + 1)))  # 0 LE .. 1 TE
+    xi_side = (u - 0.5)[::-1]  # face: TE -> LE
+    xi = np.concatenate([xi_side, -xi_side[::-1][1:]])  # face TE->LE, back LE->TE
+    side = np.concatenate([-np.ones(nc + 1), np.ones(nc)])
+    xi_c = xi[:, None] * chord[None, :]
+    t = 0.06 * chord[None, :] * (1 - (2 * xi[:, None]) ** 2)
+    eta = side[:, None] * 0.5 * t
+    x = xi_c * np.sin(phi) - eta * np.cos(phi)
+    th = (xi_c * np.cos(phi) + eta * np.sin(phi)) / r
+    blade = np.stack([x, r * np.cos(th), r * np.sin(th)], -1)
+    xh = np.linspace(-0.6, 0.6, nhx + 1)
+    th_h = np.linspace(-np.pi / blades, np.pi / blades, nht + 1)
+    hub = np.stack(np.broadcast_arrays(xh[:, None], rh * np.cos(th_h)[None, :],
+                                       rh * np.sin(th_h)[None, :]), -1)
+    hub = hub[:, ::-1]  # outward normals
+    key = np.concatenate([_grid_quads(blade), _grid_quads(hub)])
+    te = blade[0]
+    dx = np.linspace(0, 3.0, nw + 1)
+    rr = r[None, :]
+    th_w = np.arctan2(te[:, 2], te[:, 1])[None, :] + dx[:, None] * 2 * np.pi / pitch
+    wake_nodes = np.stack(np.broadcast_arrays(te[None, :, 0] + dx[:, None],
+                                              rr * np.cos(th_w), rr * np.sin(th_w)), -1)
+    wake = _grid_quads(wake_nodes).reshape(nw, mc, 4, 3)
+    ang = 2 * np.pi * np.arange(blades) / blades
+    rot = np.zeros((blades, 3, 3))
+    rot[:, 0, 0] = 1
+    rot[:, 1, 1] = np.cos(ang)
+    rot[:, 1, 2] = -np.sin(ang)
+    rot[:, 2, 1] = np.sin(ang)
+    rot[:, 2, 2] = np.cos(ang)
+    copies = np.einsum("kab,nib->knia", rot, key)
+    wakes = np.einsum("kab,wmib->kwmia", rot, wake)
+    return key, copies, wakes
+
+
+def _time(fn, *args, repeat=3):
+    t0 = time.perf_counter()
+    out = jax.block_until_ready(fn(*args))
+    first = time.perf_counter() - t0
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        best = min(best, time.perf_counter() - t0)
+    return first - best, best, out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="half the panel counts each way")
+    ap.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    ap.add_argument("--batch-size", type=int, default=None, help="field points per chunk")
+    args = ap.parse_args(argv)
+    f = 2 if args.quick else 1
+    key, copies, wakes = synthetic_propeller(40 // f, 40 // f, 16 // f, 72 // f, 160 // f)
+    x = np.asarray(inf.panel_geometry(key).centre)
+    m = len(x)
+    rows = []
+    t0 = time.perf_counter()
+    near_body = inf.find_near_pairs(x, copies)
+    near_wake = inf.find_near_pairs(x, wakes)
+    t_pairs = time.perf_counter() - t0
+
+    body = jax.jit(lambda p, c: inf.influence_matrices(p, c, near=near_body,
+                                                        batch_size=args.batch_size))
+    wake = jax.jit(lambda p, c: inf.doublet_matrix(p, c, near=near_wake,
+                                                   batch_size=args.batch_size))
+    compile_b, run_b, _ = _time(body, x, copies)
+    n_body = copies.shape[0] * copies.shape[1]
+    rows.append(("body S+D (grouped Z)", m, n_body, near_body.count, compile_b, run_b))
+    compile_w, run_w, _ = _time(wake, x, wakes)
+    n_wake = int(np.prod(wakes.shape[:3]))
+    rows.append(("wake D (grouped strips)", m, n_wake, near_wake.count, compile_w, run_w))
+
+    print(f"jax {jax.__version__}, {os.cpu_count()} cpus, near-pair search {t_pairs:.2f} s")
+    print(f"{'assembly':26s} {'M':>6s} {'N':>7s} {'near':>9s} {'compile s':>10s} "
+          f"{'run s':>8s} {'ns/pair':>8s}")
+    result = {"quick": args.quick, "cpus": os.cpu_count(), "near_pair_search_seconds": t_pairs,
+              "cases": []}
+    for name, mm, nn, nearc, comp, run in rows:
+        ns = run / (mm * nn) * 1e9
+        print(f"{name:26s} {mm:6d} {nn:7d} {nearc:9d} {comp:10.2f} {run:8.3f} {ns:8.2f}")
+        result["cases"].append({"name": name, "field_points": mm, "panels": nn,
+                                "near_pairs": nearc, "compile_seconds": comp,
+                                "run_seconds": run, "ns_per_panel_pair": ns})
+    total_run = run_b + run_w
+    total_pairs = m * (n_body + n_wake)
+    result["ns_per_panel_pair"] = total_run / total_pairs * 1e9
+    result["compile_seconds"] = compile_b + compile_w
+    print(f"{'all (body + wake)':26s} {m:6d} {n_body + n_wake:7d} {'':9s} "
+          f"{compile_b + compile_w:10.2f} {total_run:8.3f} {result['ns_per_panel_pair']:8.2f}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(result, fh, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
