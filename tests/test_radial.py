@@ -11,6 +11,8 @@ from diffprop.geometry import radial
 from diffprop.geometry.propeller import BladeTable
 from diffprop.io.propeller import load_propeller
 
+pytestmark = pytest.mark.filterwarnings("ignore:.*ignored columns:UserWarning")
+
 
 def _datasets():
     rng = np.random.default_rng(20261213)

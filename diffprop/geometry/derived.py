@@ -72,12 +72,18 @@ def radial_quadrature(propeller: Propeller, *, r_from=None, n: int = _GL_POINTS)
     return (1.0 - s * s).ravel(), weights.ravel()
 
 
-def _distributions(propeller, zero_tip_chord, r_from=None):
+class _Values:
+    def __init__(self, r_R, values):
+        self.r_R = r_R
+        self.__dict__.update(values)
+
+
+def _distributions(propeller, zero_tip_chord, r_from=None, fields=("c_D",)):
     zero_tip = _zero_tip(propeller, zero_tip_chord)
     r_q, w = radial_quadrature(propeller, r_from=r_from)
-    t = radial.interpolate_table(propeller.table, r_q, hub_radius_ratio=propeller.hub_radius_ratio,
-                                 zero_tip_chord=zero_tip)
-    return t, w
+    values = radial.interpolate_fields(propeller.table, r_q, tuple(fields),
+                                       zero_tip_chord=zero_tip)
+    return _Values(r_q, values), w
 
 
 def expanded_area_ratio(propeller: Propeller, *, zero_tip_chord: bool | None = None,
@@ -98,7 +104,7 @@ def developed_area_ratio(propeller: Propeller, *, zero_tip_chord: bool | None = 
 def projected_area_ratio(propeller: Propeller, *, zero_tip_chord: bool | None = None):
     """``PAR = Z / (pi R^2) int r (theta_TE - theta_LE) dr`` with the nose-tail-line edges
     ``theta_{LE,TE} = theta_s -+ c cos(phi) / (2 r)``, ``tan phi = P / (2 pi r)``."""
-    t, w = _distributions(propeller, zero_tip_chord)
+    t, w = _distributions(propeller, zero_tip_chord, fields=("c_D", "P_D", "skew_deg"))
     cos_phi = jnp.pi * t.r_R / jnp.sqrt((jnp.pi * t.r_R) ** 2 + t.P_D**2)
     skew = jnp.deg2rad(t.skew_deg)
     half_span = t.c_D * cos_phi / t.r_R                     # (c/D) cos(phi) / (r/R) = c cos / 2r
@@ -108,14 +114,14 @@ def projected_area_ratio(propeller: Propeller, *, zero_tip_chord: bool | None = 
 
 def mean_pitch_ratio(propeller: Propeller, *, zero_tip_chord: bool | None = None):
     """Blade-area weighted mean pitch ratio ``int P_D c_D dr / int c_D dr``."""
-    t, w = _distributions(propeller, zero_tip_chord)
+    t, w = _distributions(propeller, zero_tip_chord, fields=("c_D", "P_D"))
     return jnp.sum(w * t.P_D * t.c_D) / jnp.sum(w * t.c_D)
 
 
 def blade_volume_m3(propeller: Propeller, *, zero_tip_chord: bool | None = None,
                     trailing_edge: str = "close"):
     """Volume of one blade, ``A_T D^3 / 2 int c_D t_D d(r/R)`` (m^3)."""
-    t, w = _distributions(propeller, zero_tip_chord)
+    t, w = _distributions(propeller, zero_tip_chord, fields=("c_D", "t_D"))
     a_t = sections.thickness_area_factor(propeller.thickness_form, trailing_edge)
     return a_t * propeller.diameter_m**3 / 2.0 * jnp.sum(w * t.c_D * t.t_D)
 

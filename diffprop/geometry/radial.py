@@ -56,6 +56,7 @@ __all__ = [
     "pchip_evaluate",
     "pchip_interpolate",
     "interpolate_table",
+    "interpolate_fields",
     "thickness_chord_ratio",
     "has_zero_tip_chord",
 ]
@@ -181,41 +182,55 @@ def _tip_scaled(r, y, rq):
     return _positive_extrapolated(r, g, rq), _safe_sqrt(1.0 - rq)
 
 
+_POSITIVE = ("P_D",)
+_SIGNED = ("skew_deg", "rake_D", "f_c")
+FIELDS = ("c_D", "P_D", "skew_deg", "rake_D", "t_D", "f_c")
+
+
+@functools.partial(jax.jit, static_argnames=("fields", "zero_tip_chord"))
+def interpolate_fields(table: BladeTable, r_R, fields: tuple[str, ...], *,
+                       zero_tip_chord: bool) -> dict:
+    """Only the named distributions (``FIELDS``) at ``r_R``, by the rules of
+    :func:`interpolate_table` (cheaper to trace and differentiate when few are needed)."""
+    r = jnp.asarray(table.r_R, dtype=float)
+    rq = jnp.asarray(r_R, dtype=float)
+    out = {}
+    for name in fields:
+        y = getattr(table, name)
+        if name in ("c_D", "t_D"):
+            if zero_tip_chord:
+                g, root = _tip_scaled(r, y, rq)
+                out[name] = g * root
+            else:
+                out[name] = _positive_extrapolated(r, y, rq)
+        elif name in _POSITIVE:
+            out[name] = _positive_extrapolated(r, y, rq)
+        elif name in _SIGNED:
+            out[name] = pchip_interpolate(r, y, rq)
+        else:
+            raise ValueError(f"unknown blade-table field {name!r} (known: {', '.join(FIELDS)})")
+    return out
+
+
 @functools.partial(jax.jit, static_argnames=("zero_tip_chord",))
 def interpolate_table(table: BladeTable, r_R, *, hub_radius_ratio, zero_tip_chord: bool
                       ) -> BladeTable:
     """The blade table evaluated at query radii ``r_R`` (array), as a new :class:`BladeTable`.
 
     Pure JAX (jitted; ``zero_tip_chord`` static), differentiable w.r.t. every table value and
-    the query radii. Rules (module
-    docstring): pchip for every distribution; chord and thickness as ``y / sqrt(1 - r/R)`` when
-    ``zero_tip_chord`` (static bool; use :func:`has_zero_tip_chord` on a concrete table); C1
-    continuation outside the table -- used only between the hub (``hub_radius_ratio``) and the
-    first station, or between the last station and 1 -- exponential for chord, thickness and
-    pitch (stays positive), linear for skew, rake and camber.
+    the query radii. Rules (module docstring): pchip for every distribution; chord and
+    thickness as ``y / sqrt(1 - r/R)`` when ``zero_tip_chord`` (static bool; use
+    :func:`has_zero_tip_chord` on a concrete table); C1 continuation outside the table -- used
+    only between the hub (``hub_radius_ratio``) and the first station, or between the last
+    station and 1 -- exponential for chord, thickness and pitch (stays positive), linear for
+    skew, rake and camber.
 
     The returned ``t_D`` is 0 at a zero-chord tip; the section thickness ratio there is finite
     and comes from :func:`thickness_chord_ratio`.
     """
     del hub_radius_ratio  # the gap rule is the same continuation for any hub (see docstring)
-    r = jnp.asarray(table.r_R, dtype=float)
-    rq = jnp.asarray(r_R, dtype=float)
-    if zero_tip_chord:
-        g_c, root = _tip_scaled(r, table.c_D, rq)
-        g_t, _ = _tip_scaled(r, table.t_D, rq)
-        c_D, t_D = g_c * root, g_t * root
-    else:
-        c_D = _positive_extrapolated(r, table.c_D, rq)
-        t_D = _positive_extrapolated(r, table.t_D, rq)
-    return BladeTable(
-        r_R=rq,
-        c_D=c_D,
-        P_D=_positive_extrapolated(r, table.P_D, rq),
-        skew_deg=pchip_interpolate(r, table.skew_deg, rq),
-        rake_D=pchip_interpolate(r, table.rake_D, rq),
-        t_D=t_D,
-        f_c=pchip_interpolate(r, table.f_c, rq),
-    )
+    values = interpolate_fields(table, r_R, FIELDS, zero_tip_chord=zero_tip_chord)
+    return BladeTable(r_R=jnp.asarray(r_R, dtype=float), **values)
 
 
 @functools.partial(jax.jit, static_argnames=("zero_tip_chord",))
