@@ -98,9 +98,10 @@ def test_derived_quantities_floats(hsp5):
 
 
 def _fd_check_jacobian(f, x0, h=1e-6):
-    """Central differences of jitted vector f at x0 vs jax.jacfwd: each entry within 1e-6
+    """Central differences of jitted vector f at x0 vs jax.jacrev (reverse mode, i.e. jax.grad
+    of each output): each entry within 1e-6
     relative or 1e-10 absolute (plus the FD round-off, ~eps |f| / h = 2e-10 for |f| ~ 1)."""
-    jac = np.asarray(jax.jit(jax.jacfwd(f))(x0))
+    jac = np.asarray(jax.jit(jax.jacrev(f))(x0))
     assert np.all(np.isfinite(jac))
     fj = jax.jit(f)
     x0 = np.asarray(x0)
@@ -112,6 +113,7 @@ def _fd_check_jacobian(f, x0, h=1e-6):
         err = np.abs(jac[:, i] - fd)
         assert np.all(err <= np.maximum(1e-6 * np.abs(fd), 1e-10) + 2e-16 * scale / h), (
             i, jac[:, i], fd)
+    return jac
 
 
 def _random_propeller(seed):
@@ -139,10 +141,10 @@ def _random_propeller(seed):
 
 @pytest.mark.parametrize("which", ["dtmb", "hsp5", 0, 1])
 def test_gradients_ear_volume(which, request):
-    """jax.jacfwd of (EAR, blade volume) w.r.t. the chord and thickness tables equals central
-    differences (1e-6 rel / 1e-10 abs), for DTMB 4119 (zero tip chord), HSP-5 (hub gap) and
-    two seeded random admissible tables. EAR does not depend on thickness: its column must be
-    exactly 0."""
+    """jax.jacrev (= jax.grad per output) of (EAR, blade volume) w.r.t. the chord and thickness
+    tables equals central differences (1e-6 rel / 1e-10 abs), for DTMB 4119 (zero tip chord),
+    HSP-5 (hub gap) and two seeded random admissible tables. EAR does not depend on thickness:
+    its column must be exactly 0."""
     if isinstance(which, str):
         prop = request.getfixturevalue(which)
         zero_tip = radial.has_zero_tip_chord(prop.table)
@@ -156,8 +158,7 @@ def test_gradients_ear_volume(which, request):
                           1e4 * derived.blade_volume_m3(p, zero_tip_chord=zero_tip)])
 
     x0 = jnp.concatenate([prop.table.c_D, prop.table.t_D])
-    _fd_check_jacobian(quantities, x0)
-    jac = np.asarray(jax.jacfwd(quantities)(x0))
+    jac = _fd_check_jacobian(quantities, x0)
     assert np.all(jac[0, n:] == 0.0) and np.all(jac[0, :n - 1] > 0.0)
 
 

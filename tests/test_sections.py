@@ -216,6 +216,16 @@ def test_other_design_constants():
     assert np.degrees(alpha) * f_mod == pytest.approx(1.349, abs=5e-3)
 
 
+def test_naca4_meanline_constants():
+    """NACA 4412 mean line (m = 0.04, p = 0.4): thin-aerofoil zero-lift angle
+    alpha_i - CL_i / (2 pi) = -4.15 deg (A&vD ch. 4 / Anderson, thin-aerofoil theory), to
+    0.01 deg; moving p changes the ideal angle."""
+    a = float(S.ideal_angle_deg("naca4", 0.04))
+    cl = float(S.design_lift_coefficient("naca4", 0.04))
+    assert a - np.degrees(cl / (2 * np.pi)) == pytest.approx(-4.15, abs=0.01)
+    assert float(S.ideal_angle_deg("naca4", 0.04, naca4_camber_position=0.2)) != a
+
+
 def test_section_properties():
     """Area factors: NACA 66 mod 0.72101 kept (OpenProp's 0.7207 uses a pchip in x: 0.04 %),
     closed = kept - 0.0666 * 0.1 / 3 exactly; NACA 4-digit 0.6808; elliptic pi/4."""

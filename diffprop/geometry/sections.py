@@ -335,13 +335,13 @@ def thin_aerofoil_ideal(meanline: str, *, n: int = 400, naca4_camber_position: f
 
 
 @functools.cache
-def _per_unit_camber(meanline: str):
+def _per_unit_camber(meanline: str, naca4_camber_position: float = 0.4):
     """(ideal angle in deg, CL_i) per unit max camber f/c (evaluated eagerly, also under jit)."""
     with jax.ensure_compile_time_eval():
-        return _per_unit_camber_eager(meanline)
+        return _per_unit_camber_eager(meanline, naca4_camber_position)
 
 
-def _per_unit_camber_eager(meanline: str):
+def _per_unit_camber_eager(meanline: str, naca4_camber_position: float):
     if meanline == "a=0.8":
         ymax = _a08_max()[1]
         alpha_deg = math.degrees(-_K * _H)          # A&vD: alpha_i = -CLi h / (2 pi (a + 1))
@@ -349,14 +349,14 @@ def _per_unit_camber_eager(meanline: str):
     if meanline == "a=0.8mod":
         return 1.40 / _A08MOD_YMAX, 1.0 / _A08MOD_YMAX   # A&vD: 1.40 deg at CLi = 1
     if meanline in ("naca4", "parabolic"):
-        a, cl = thin_aerofoil_ideal(meanline)
+        a, cl = thin_aerofoil_ideal(meanline, naca4_camber_position=naca4_camber_position)
         return math.degrees(a), cl
     if meanline == "none":
         return 0.0, 0.0
     raise ValueError(f"mean line {meanline!r} must be one of {MEANLINES}")
 
 
-def ideal_angle_deg(meanline: str, f_c):
+def ideal_angle_deg(meanline: str, f_c, *, naca4_camber_position: float = 0.4):
     """Ideal angle of attack (deg) of a mean line with max camber ratio ``f_c``.
 
     a=0.8: closed form ``alpha_i = -CLi h / (2 pi (a + 1))`` (A&vD eq. 4.27) = 1.5396 deg at
@@ -365,16 +365,18 @@ def ideal_angle_deg(meanline: str, f_c):
     theory (0 for the parabolic arc).
     Linear in ``f_c`` (naca_meanline_constants.csv).
     """
-    return _per_unit_camber(meanline)[0] * jnp.asarray(f_c, dtype=float)
+    return _per_unit_camber(meanline, float(naca4_camber_position))[0] * jnp.asarray(
+        f_c, dtype=float)
 
 
-def design_lift_coefficient(meanline: str, f_c):
+def design_lift_coefficient(meanline: str, f_c, *, naca4_camber_position: float = 0.4):
     """Ideal (design) lift coefficient CL_i for max camber ratio ``f_c``.
 
     a=0.8: ``CLi = f_c / 0.067943``; a=0.8 (mod): ``f_c / 0.066549``; parabolic: ``4 pi f_c``;
     naca4: thin-aerofoil ``pi A1``.
     """
-    return _per_unit_camber(meanline)[1] * jnp.asarray(f_c, dtype=float)
+    return _per_unit_camber(meanline, float(naca4_camber_position))[1] * jnp.asarray(
+        f_c, dtype=float)
 
 
 # ---- integral properties ---------------------------------------------------------------------
