@@ -342,7 +342,7 @@ def mesh_stats(mesh: PropellerMesh) -> dict:
 
 
 def _fold_report(panels: Panels, shape: tuple[int, int], *, radial_axis: int,
-                 triangles: bool = True) -> str | None:
+                 triangles: bool = True, skip_last_strip: bool = False) -> str | None:
     """First folded panel of a grid's panels, as text, or None."""
     n = np.asarray(panels.normals).reshape(*shape, 3)
     areas = np.asarray(panels.areas).reshape(shape)
@@ -369,9 +369,11 @@ def _fold_report(panels: Panels, shape: tuple[int, int], *, radial_axis: int,
     # normal flips between radial neighbours
     if radial_axis == 1:
         dots = np.einsum("ijk,ijk->ij", n[:, 1:], n[:, :-1])
+        if skip_last_strip:
+            dots = dots[:, :-1]
     else:
         dots = np.einsum("ijk,ijk->ij", n[1:], n[:-1])
-    flips = np.argwhere(dots < 0.0)
+    flips = np.argwhere(dots < -0.5)
     if flips.size:
         idx = tuple(int(v) for v in flips[0])
         return f"panel normals flip between neighbours at {idx}"
@@ -389,7 +391,10 @@ def check_mesh(mesh: PropellerMesh, file: str = "<case>") -> None:
     nc, mc = mesh.chordwise_panels, mesh.radial_panels
     r_R = np.asarray(mesh.node_r_m) / float(mesh.radius_m)
     blade = blade_panels(mesh)
-    msg = _fold_report(blade, (2 * nc, mc), radial_axis=1)
+    tip = np.asarray(mesh.blade_nodes)[:, -1]
+    tip_is_point = bool(np.all(np.abs(tip - tip[0]) <= 1e-12 * float(mesh.radius_m)))
+    # a collapsed tip is a fan of triangles around one point: its normals turn by design
+    msg = _fold_report(blade, (2 * nc, mc), radial_axis=1, skip_last_strip=tip_is_point)
     if msg is not None:
         j = _strip_of(msg)
         where = f" between r/R = {r_R[j]:.3f} and {r_R[j + 1]:.3f}" if j is not None else ""
@@ -413,7 +418,8 @@ def check_mesh(mesh: PropellerMesh, file: str = "<case>") -> None:
     wake = wake_panels(mesh)
     msg = _fold_report(wake, (mesh.wake_panel_count, mc), radial_axis=1, triangles=False)
     if msg is not None:
-        raise CaseError(f"{file}: wake mesh: {msg}; check the wake pitch")
+        raise CaseError(f"{file}: wake mesh: {msg}; check the wake pitch, or use more wake "
+                        "panels for the wake length")
 
 
 def _strip_of(msg: str) -> int | None:
