@@ -67,10 +67,10 @@ TWO_PI = 2.0 * math.pi
 #: default blend band, in panel diameters (distance from the area centroid): exact inside
 #: ``NEAR_FACTOR``, far-field expansion outside ``FAR_FACTOR``. Chosen from the measured
 #: far-field errors (docs/influence.md).
-NEAR_FACTOR = 3.0
-FAR_FACTOR = 4.0
+NEAR_FACTOR = 2.5
+FAR_FACTOR = 3.5
 #: relative margin of the near-pair list beyond ``FAR_FACTOR``
-NEAR_LIST_MARGIN = 0.25
+NEAR_LIST_MARGIN = 0.15
 #: a field point within ``PLANE_TOL * diameter`` of the plane and inside the panel is ON it
 PLANE_TOL = 1e-10
 #: default number of (field point, panel) pairs per chunk of the far-field pass
@@ -80,10 +80,37 @@ PAIRS_PER_CHUNK = 1 << 20
 # --------------------------------------------------------------------------- helpers
 
 
+@jax.custom_jvp
+def fast_rsqrt(x):
+    """``1/sqrt(x)`` for positive normal float64 ``x``, to 4e-16 relative (measured).
+
+    Bit-level initial guess (magic constant 0x5FE6EB50C7B537A9, 3.4 % error) and four
+    Newton steps ``y <- y (3/2 - x y^2 / 2)`` (quadratic convergence: 1.7e-3, 4.5e-6, 3e-11,
+    < 1 ulp). Pure multiply-adds, so XLA fuses and vectorises it; ``lax.rsqrt`` on the CPU
+    costs about 3 ns per element here and ``1/sqrt`` is rewritten into it.
+    """
+    i = jax.lax.bitcast_convert_type(x, jnp.int64)
+    y = jax.lax.bitcast_convert_type(
+        jnp.int64(0x5FE6EB50C7B537A9) - jnp.right_shift(i, 1), jnp.float64
+    )
+    h = 0.5 * x
+    for _ in range(4):
+        y = y * (1.5 - h * y * y)
+    return y
+
+
+@fast_rsqrt.defjvp
+def _fast_rsqrt_jvp(primals, tangents):
+    (x,), (dx,) = primals, tangents
+    y = fast_rsqrt(x)
+    return y, -0.5 * y * y * y * dx
+
+
 def _safe_sqrt(s):
     """sqrt with a finite (zero) gradient at s == 0 (double-where)."""
     ok = s > 0
-    return jnp.where(ok, jnp.sqrt(jnp.where(ok, s, 1.0)), 0.0)
+    safe = jnp.where(ok, s, 1.0)
+    return jnp.where(ok, safe * fast_rsqrt(safe), 0.0)
 
 
 def _safe_norm(v):
@@ -321,7 +348,7 @@ def _far_from_local(rl, rm, z, mom, r2_floor):
     ``D = -n.grad S = z u R^-1 [A + 3 u (5 q u - T)/2 + 5 u^2 (7 C u - 3 r.V)/2]``.
     """
     area, q_ll, q_lm, q_mm, o_lll, o_llm, o_lmm, o_mmm = mom
-    inv_r = jax.lax.rsqrt(jnp.maximum(rl * rl + rm * rm + z * z, r2_floor))
+    inv_r = fast_rsqrt(jnp.maximum(rl * rl + rm * rm + z * z, r2_floor))
     u = inv_r * inv_r
     q = (q_ll * rl + 2.0 * q_lm * rm) * rl + q_mm * rm * rm
     trace = q_ll + q_mm
@@ -421,23 +448,45 @@ def _bucket(n, minimum=256):
     return size
 
 
+_panel_geometry_jit = jax.jit(lambda c: panel_geometry(c))
+
+
 def _near_pair_arrays(field_points, corners, radius_factor):
+    """All (field, panel) pairs with ``|x - c_A| < radius_factor * diameter`` (numpy).
+
+    Panels are binned by diameter (factor-2 bins) so that each bin needs one fixed-radius
+    k-d-tree query (scipy ``sparse_distance_matrix``), then filtered per panel.
+    Returns field, panel, rho = |x - c_A| / diameter, and the point array.
+    """
     from scipy.spatial import cKDTree
 
     pts = np.asarray(field_points, dtype=np.float64).reshape(-1, 3)
-    geom = jax.device_get(panel_geometry(np.asarray(corners, np.float64).reshape(-1, 4, 3)))
+    geom = jax.device_get(
+        _panel_geometry_jit(jnp.asarray(np.asarray(corners, np.float64).reshape(-1, 4, 3)))
+    )
     cen = np.asarray(geom.area_centroid)
     diam = np.asarray(geom.diameter)
-    tree = cKDTree(pts)
-    lists = tree.query_ball_point(cen, r=radius_factor * diam)
-    counts = np.fromiter((len(x) for x in lists), dtype=np.int64, count=len(lists))
-    panel = np.repeat(np.arange(len(lists), dtype=np.int64), counts)
-    field = (
-        np.concatenate([np.asarray(x, np.int64) for x in lists]) if counts.sum() else
-        np.zeros(0, np.int64)
-    )
-    order = np.lexsort((panel, field))
-    return field[order], panel[order], pts, cen, diam
+    point_tree = cKDTree(pts)
+    fields, panels, rhos = [], [], []
+    positive = diam[diam > 0]
+    dmin = positive.min() if positive.size else 1.0
+    level = np.floor(np.log2(np.maximum(diam, dmin) / dmin)).astype(np.int64)
+    for lev in np.unique(level):
+        idx = np.nonzero(level == lev)[0]
+        radius = radius_factor * diam[idx].max()
+        sub = cKDTree(cen[idx]).sparse_distance_matrix(
+            point_tree, radius, output_type="ndarray"
+        )
+        j = idx[sub["i"]]
+        rho = sub["v"] / np.where(diam[j] > 0, diam[j], 1.0)
+        keep = rho < radius_factor
+        fields.append(sub["j"][keep].astype(np.int64))
+        panels.append(j[keep])
+        rhos.append(rho[keep])
+    field = np.concatenate(fields) if fields else np.zeros(0, np.int64)
+    panel = np.concatenate(panels) if panels else np.zeros(0, np.int64)
+    rho = np.concatenate(rhos) if rhos else np.zeros(0)
+    return field, panel, rho, pts
 
 
 def find_near_pairs(field_points, corners, *, near_factor=NEAR_FACTOR, far_factor=FAR_FACTOR,
@@ -450,9 +499,13 @@ def find_near_pairs(field_points, corners, *, near_factor=NEAR_FACTOR, far_facto
     """
     if not 0 < near_factor < far_factor:
         raise ValueError(f"need 0 < near_factor < far_factor, got {near_factor}, {far_factor}")
-    field, panel, pts, _, _ = _near_pair_arrays(
-        field_points, corners, far_factor * (1.0 + margin)
-    )
+    field, panel, rho, pts = _near_pair_arrays(field_points, corners, far_factor * (1.0 + margin))
+    # order: pairs inside near_factor, in the blend band, in the margin (each by field, panel),
+    # so that chunks of margin pairs (weight 0 at the build geometry) are skipped at run time
+    band = np.where(rho < near_factor, 0, np.where(rho < far_factor, 1, 2))
+    n_panels = int(np.prod(np.shape(corners)[:-2]))
+    order = np.argsort((band * len(pts) + field) * n_panels + panel)
+    field, panel = field[order], panel[order]
     n = len(field)
     length = _bucket(n) if size is None else int(size)
     if length < n:
@@ -463,7 +516,6 @@ def find_near_pairs(field_points, corners, *, near_factor=NEAR_FACTOR, far_facto
     fi[:n] = field
     pi[:n] = panel
     valid[:n] = 1.0
-    n_panels = int(np.prod(np.shape(corners)[:-2]))
     return NearPairs(
         field_index=jnp.asarray(fi),
         panel_index=jnp.asarray(pi),
@@ -482,7 +534,7 @@ def uncovered_pairs(near: NearPairs, field_points, corners) -> int:
     Zero means the list built earlier is still exact for this geometry; otherwise rebuild it
     (the assembled matrix would use the far form there, with its small blend-band error).
     """
-    field, panel, _, _, _ = _near_pair_arrays(field_points, corners, near.far_factor)
+    field, panel, _, _ = _near_pair_arrays(field_points, corners, near.far_factor)
     n_panels = near.n_panels
     have = np.asarray(near.field_index, np.int64)[: near.count] * n_panels + np.asarray(
         near.panel_index, np.int64
@@ -519,12 +571,30 @@ def _far_block(points, soa, groups, want_source):
     rm = x0 * m0 + x1 * m1 + x2 * m2 - mc
     z = x0 * n0 + x1 * n1 + x2 * n2 - nc
     s, d = _far_from_local(rl, rm, z, mom, floor)
-    b = points.shape[0]
     if groups > 1:
-        d = jnp.sum(d.reshape(b, groups, -1), axis=1)
+        d = _group_sum(d, groups)
         if want_source:
-            s = jnp.sum(s.reshape(b, groups, -1), axis=1)
+            s = _group_sum(s, groups)
     return (s if want_source else None), d
+
+
+def _group_sum(values, groups):
+    """``(B, G*N) -> (B, N)`` summed over many groups of few columns (wake strips).
+
+    A matmul with a 0/1 aggregation matrix (2 N flops per pair in BLAS) beats XLA's strided
+    reduction about 3x here; for wide groups a reshape-sum.
+    """
+    b, p = values.shape
+    n = p // groups
+    if n <= 1024:
+        aggregate = jnp.tile(jnp.eye(n, dtype=values.dtype), (groups, 1))
+        return jnp.dot(values, aggregate, precision=jax.lax.Precision.HIGHEST)
+    return jnp.sum(values.reshape(b, groups, n), axis=1)
+
+
+#: up to this many groups (blade copies) the far pass loops over them, one fused (B, N)
+#: kernel each (measured 14 ns/pair against 42 for slicing a (B, G N) result)
+_UNROLLED_GROUPS = 8
 
 
 def _default_batch(n_pairs_per_point, n_points):
@@ -541,9 +611,25 @@ def _far_matrices(points, geom, groups, want_source, batch_size):
     pad = nb * b - m
     padded = jnp.concatenate([points, jnp.broadcast_to(points[:1], (pad, 3))]) if pad else points
 
+    if groups <= _UNROLLED_GROUPS:
+        n_cols = p // groups
+        parts = [
+            jax.tree_util.tree_map(lambda a, g=g: a[g * n_cols : (g + 1) * n_cols], soa)
+            for g in range(groups)
+        ]
+
+        def kernel(pts):
+            outs = [_far_block(pts, part, 1, want_source) for part in parts]
+            d = sum(o[1] for o in outs)
+            return (sum(o[0] for o in outs), d) if want_source else (None, d)
+    else:
+
+        def kernel(pts):
+            return _far_block(pts, soa, groups, want_source)
+
     @jax.checkpoint
     def block(pts):
-        s, d = _far_block(pts, soa, groups, want_source)
+        s, d = kernel(pts)
         return (s, d) if want_source else d
 
     out = jax.lax.map(block, padded.reshape(nb, b, 3))
@@ -571,23 +657,35 @@ def _near_corrections(points, geom, near: NearPairs, want_source, pair_batch):
     t_all = _panel_table(geom)
     packed = jnp.stack([t_all[c] for c in _NEAR_COLUMNS], axis=1)
 
-    @jax.checkpoint
-    def block(args):
-        f, j, ok = args
-        x = points[f]
+    cen = geom.area_centroid
+    diam2 = geom.diameter * geom.diameter
+
+    def exact_minus_far(x, j, w):
         rows = packed[j]
         t = {c: rows[:, a] for a, c in enumerate(_NEAR_COLUMNS)}
         xl, yl, zl = _local_coords(x[:, 0], x[:, 1], x[:, 2], t)
         s_ex, d_ex = _exact_from_table(xl, yl, zl, t)
-        rl = xl - t["cx"]
-        rm = yl - t["cy"]
         mom = tuple(t[c] for c in _MOMENT_COLUMNS)
-        s_far, d_far = _far_from_local(rl, rm, zl, mom, (0.25 * t["diam"]) ** 2)
-        rho2 = (rl * rl + rm * rm + zl * zl) / (t["diam"] * t["diam"])
-        w = ok * blend_weight(rho2, near.near_factor, near.far_factor)
+        s_far, d_far = _far_from_local(xl - t["cx"], yl - t["cy"], zl, mom,
+                                       (0.25 * t["diam"]) ** 2)
         if want_source:
             return w * (s_ex - s_far), w * (d_ex - d_far)
         return w * (d_ex - d_far)
+
+    def skipped(x, j, w):
+        zero = jnp.zeros(w.shape, w.dtype)
+        return (zero, zero) if want_source else zero
+
+    @jax.checkpoint
+    def block(args):
+        f, j, ok = args
+        x = points[f]
+        rel = x - cen[j]
+        w = ok * blend_weight(
+            jnp.sum(rel * rel, axis=-1) / diam2[j], near.near_factor, near.far_factor
+        )
+        # chunks whose pairs all lie beyond far_factor (the list's margin) cost nothing
+        return jax.lax.cond(jnp.any(w > 0), exact_minus_far, skipped, x, j, w)
 
     out = jax.lax.map(block, (fi.reshape(nb, b), pi.reshape(nb, b), valid.reshape(nb, b)))
     if want_source:
@@ -646,7 +744,7 @@ def _assemble(field_points, corners, near, want_source, batch_size, pair_batch):
     return d
 
 
-def influence_matrices(field_points, corners, *, near, batch_size=None, pair_batch=4096):
+def influence_matrices(field_points, corners, *, near, batch_size=None, pair_batch=1024):
     """Source and doublet influence matrices ``(S (M, N), D (M, N))``.
 
     ``S[i, j] = sum_g S(x_i, P_gj)``, ``D[i, j] = sum_g D(x_i, P_gj)`` (definitions in the
@@ -665,6 +763,6 @@ def influence_matrices(field_points, corners, *, near, batch_size=None, pair_bat
     return _assemble(field_points, corners, near, True, batch_size, pair_batch)
 
 
-def doublet_matrix(field_points, corners, *, near, batch_size=None, pair_batch=4096):
+def doublet_matrix(field_points, corners, *, near, batch_size=None, pair_batch=1024):
     """Doublet matrix ``D (M, N)`` only (e.g. the wake); see :func:`influence_matrices`."""
     return _assemble(field_points, corners, near, False, batch_size, pair_batch)
