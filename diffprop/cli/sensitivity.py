@@ -37,7 +37,6 @@ from diffprop.design.parameterisation import (
 )
 from diffprop.errors import CaseError
 from diffprop.io.case import load_case
-from diffprop.io.openwater_case import load_openwater_case
 from diffprop.io.output import prepare_output_dir, write_csv
 from diffprop.io.propeller import load_propeller
 from diffprop.io.ranges import parse_values
@@ -146,6 +145,8 @@ def format_table(rows: list[dict], several_j: bool) -> str:
 
 
 def run(args) -> int:
+    from diffprop.io.openwater_case import load_openwater_case  # (imported late: bem stage)
+
     case = load_case(args.case)
     propeller = load_propeller(case)
     ow = load_openwater_case(case)
