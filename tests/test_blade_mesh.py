@@ -242,3 +242,31 @@ def test_gradients_match_central_differences(zero_inputs):
     if zero_inputs:
         g = jax.grad(lambda e: f(e)[2])(jnp.zeros(4))
         assert np.all(np.isfinite(np.asarray(g)))
+
+
+@pytest.mark.parametrize("name", ["dtmb4119", "hsp5"])
+def test_mesh_volume_and_projected_area_match_derived(cases, name):
+    """The panelled blade's volume (divergence theorem, F = (0, y, z)/2, closed over the root
+    section on the hub cylinder) and its face area projected on the shaft plane agree with
+    derived.py's quadrature (blade_volume_m3, projected_area_ratio) within 1.5 %: the panel
+    surface is a second-order approximation (measured: 0.5-1.0 % at 20 x 16, 0.07-0.2 % at
+    40 x 32), so 1.5 % catches any placement error (a wrong pitch angle or a thickness laid on
+    the wrong side changes these by far more)."""
+    from diffprop.geometry.derived import derived_quantities
+
+    prop, mesh = cases[name]
+    d = derived_quantities(prop)
+    bp = M.blade_panels(mesh)
+    c, n, a = (np.asarray(v) for v in (bp.centroids, bp.normals, bp.areas))
+    flux = np.sum((c[:, 1] * n[:, 1] + c[:, 2] * n[:, 2]) / 2.0 * a)
+    root = np.asarray(mesh.blade_nodes)[:, 0]
+    r_h = float(mesh.hub_radius_m)
+    w, x = r_h * np.arctan2(root[:, 2], root[:, 1]), root[:, 0]
+    root_area = 0.5 * abs(np.dot(w, np.roll(x, -1)) - np.dot(x, np.roll(w, -1)))
+    volume = flux - 0.5 * r_h * root_area
+    np.testing.assert_allclose(volume, d["blade_volume_m3"], rtol=0.015)
+    half = a.size // 2
+    projected = np.sum(a[:half] * n[:half, 0])
+    radius = 0.5 * float(prop.diameter_m)
+    np.testing.assert_allclose(projected, d["projected_area_ratio"] * math.pi * radius ** 2
+                               / prop.blades, rtol=0.015)
