@@ -126,3 +126,12 @@ def test_bad_arguments_give_one_line_errors(calls, tmp_path, capsys, extra, mess
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
     assert calls == [] and not (out / "sensitivity.csv").exists()
+
+
+def test_missing_evaluator_is_a_one_line_error(monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(sys.modules, "diffprop.design.evaluate", None)   # import fails
+    out = tmp_path / "s"
+    assert main(["sensitivity", "--case", "dtmb4119", "--J", "0.6", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "diffprop.design.evaluate" in err and err.count("\n") == 1
+    assert not out.exists()

@@ -35,7 +35,7 @@ from diffprop.design.parameterisation import (
     make_design_space,
     variable_labels,
 )
-from diffprop.errors import CaseError
+from diffprop.errors import CaseError, DiffpropError
 from diffprop.io.case import load_case
 from diffprop.io.output import prepare_output_dir, write_csv
 from diffprop.io.propeller import load_propeller
@@ -98,8 +98,16 @@ def _families(text: str) -> tuple[str, ...]:
 
 
 def _evaluator():
-    """The lead's differentiable evaluation (imported when the command runs)."""
-    return importlib.import_module("diffprop.design.evaluate").open_water_sensitivities
+    """The differentiable evaluation (imported when the command runs)."""
+    name = "diffprop.design.evaluate"
+    try:
+        module = importlib.import_module(name)
+    except ModuleNotFoundError as exc:
+        if exc.name != name:
+            raise
+        raise DiffpropError(f"{name} is not available in this installation; "
+                            "the sensitivity command needs it") from None
+    return module.open_water_sensitivities
 
 
 def _check_result(result: dict, n: int) -> dict:
