@@ -18,6 +18,7 @@ from diffprop.design.parameterisation import (
     design_vector,
     flatten,
     make_design_space,
+    offsets_at,
     station_offsets,
     to_propeller,
     unflatten,
@@ -274,3 +275,21 @@ def test_bad_design_space_arguments():
         make_design_space(prop, ("pitch",), control_points=0)
     with pytest.raises(CaseError, match="not a design family"):
         make_design_space(prop, ("pitch",), bounds={"skew": (-1.0, 1.0)})
+
+
+def test_offsets_at_any_radius_match_the_station_offsets():
+    """offsets_at (B-spline at arbitrary radii) equals B a at the stations, is the bound at
+    x = upper everywhere, and rejects radii outside [hub, 1]."""
+    prop = _propeller("hsp5")
+    space = make_design_space(prop, FAMILIES)
+    x = _random_designs(space, 1, seed=5)[0]
+    at_stations = offsets_at(space, x, np.asarray(prop.table.r_R))
+    for fam, s in station_offsets(space, x).items():
+        np.testing.assert_allclose(np.asarray(at_stations[fam]), np.asarray(s), rtol=0,
+                                   atol=1e-15 * max(1.0, abs(DEFAULT_BOUNDS[fam][1])))
+    r = np.linspace(0.15, 1.0, 41)
+    _, hi = bounds(space)
+    for fam, s in offsets_at(space, hi, r).items():
+        np.testing.assert_allclose(np.asarray(s), DEFAULT_BOUNDS[fam][1], rtol=1e-14)
+    with pytest.raises(ValueError):
+        offsets_at(space, x, [0.1, 0.5])

@@ -60,6 +60,8 @@ __all__ = [
     "bspline_basis",
     "design_vector",
     "to_propeller",
+    "station_offsets",
+    "offsets_at",
     "bounds",
     "unflatten",
     "flatten",
@@ -286,6 +288,26 @@ def station_offsets(space: DesignSpace, x) -> dict:
     offsets = unflatten(space, x)
     return {f: jnp.asarray(np.asarray(b, dtype=float)) @ offsets[f]
             for f, b in zip(space.families, space.basis, strict=True)}
+
+
+def offsets_at(space: DesignSpace, x, r_R) -> dict:
+    """{family: s(r)} at arbitrary **concrete** radii ``r_R`` (r/R in [hub, 1]); linear in x.
+
+    The smooth B-spline offset itself, not its pchip interpolation through the table stations
+    (see docs/design.md, "pchip is not differentiable at flat data"): a blade builder that
+    interpolates the base table and adds these offsets at its node radii is smooth in x.
+    """
+    r = np.asarray(r_R, dtype=float)
+    lo = space.knots[0][0] if space.knots else 0.0
+    if r.size and (r.min() < lo - 1e-12 or r.max() > 1.0 + 1e-12):
+        raise ValueError(f"offsets_at: radii {r.min():g} .. {r.max():g} outside [{lo:g}, 1]")
+    r = np.clip(r, lo, 1.0)
+    offsets = unflatten(space, x)
+    out = {}
+    for f, t, p in zip(space.families, space.knots, space.degrees, strict=True):
+        b = bspline_basis(np.asarray(t), p, r.reshape(-1))
+        out[f] = (jnp.asarray(b) @ offsets[f]).reshape(r.shape)
+    return out
 
 
 def to_propeller(space: DesignSpace, x) -> Propeller:
