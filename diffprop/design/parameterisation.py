@@ -364,7 +364,7 @@ def check_design(space: DesignSpace, x) -> None:
                             f"(allowed: {lo[k]:g} .. {hi[k]:g} {FAMILY_UNIT[f]})")
     prop = to_propeller(space, x)
     base = space.base.table
-    rules = (("pitch", "P_D", np.asarray(base.P_D) > -np.inf),
+    rules = (("pitch", "P_D", np.ones(len(space.station_r_R), dtype=bool)),
              ("chord", "c_D", np.asarray(base.c_D) > 0.0),
              ("thickness", "t_D", np.asarray(base.t_D) > 0.0))
     for f, column, where in rules:
