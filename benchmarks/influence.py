@@ -15,10 +15,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import sys
 import time
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 import diffprop  # noqa: F401
@@ -74,15 +76,19 @@ def synthetic_propeller(nc=40, mc=40, nhx=16, nht=72, nw=160, blades=3):
 
 
 def _time(fn, *args, repeat=3):
+    """(compile seconds, best wall seconds, CPU seconds of that run, output)."""
     t0 = time.perf_counter()
     out = jax.block_until_ready(fn(*args))
     first = time.perf_counter() - t0
-    best = np.inf
+    best, cpu = np.inf, np.inf
     for _ in range(repeat):
+        c0 = time.process_time()
         t0 = time.perf_counter()
         jax.block_until_ready(fn(*args))
-        best = min(best, time.perf_counter() - t0)
-    return first - best, best, out
+        wall = time.perf_counter() - t0
+        if wall < best:
+            best, cpu = wall, time.process_time() - c0
+    return first - best, best, cpu, out
 
 
 def main(argv=None):
@@ -90,6 +96,9 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="half the panel counts each way")
     ap.add_argument("--json", metavar="FILE", help="write the results as JSON")
     ap.add_argument("--batch-size", type=int, default=None, help="field points per chunk")
+    ap.add_argument("--grad", action="store_true",
+                    help="also time a reverse-mode gradient of the body matrices w.r.t. the "
+                         "key-blade corners and report the peak resident memory")
     args = ap.parse_args(argv)
     f = 2 if args.quick else 1
     key, copies, wakes = synthetic_propeller(40 // f, 40 // f, 16 // f, 72 // f, 160 // f)
@@ -105,24 +114,62 @@ def main(argv=None):
                                                         batch_size=args.batch_size))
     wake = jax.jit(lambda p, c: inf.doublet_matrix(p, c, near=near_wake,
                                                    batch_size=args.batch_size))
-    compile_b, run_b, _ = _time(body, x, copies)
+    compile_b, run_b, cpu_b, _ = _time(body, x, copies)
     n_body = copies.shape[0] * copies.shape[1]
-    rows.append(("body S+D (grouped Z)", m, n_body, near_body.count, compile_b, run_b))
-    compile_w, run_w, _ = _time(wake, x, wakes)
+    rows.append(("body S+D (grouped Z)", m, n_body, near_body.count, compile_b, run_b, cpu_b))
+    compile_w, run_w, cpu_w, _ = _time(wake, x, wakes)
     n_wake = int(np.prod(wakes.shape[:3]))
-    rows.append(("wake D (grouped strips)", m, n_wake, near_wake.count, compile_w, run_w))
+    rows.append(("wake D (grouped strips)", m, n_wake, near_wake.count, compile_w, run_w,
+                 cpu_w))
 
     print(f"jax {jax.__version__}, {os.cpu_count()} cpus, near-pair search {t_pairs:.2f} s")
+    print(f"load average {os.getloadavg()[0]:.1f} (other processes share the 2 cores)")
     print(f"{'assembly':26s} {'M':>6s} {'N':>7s} {'near':>9s} {'compile s':>10s} "
-          f"{'run s':>8s} {'ns/pair':>8s}")
+          f"{'run s':>8s} {'cpu s':>7s} {'ns/pair':>8s}")
     result = {"quick": args.quick, "cpus": os.cpu_count(), "near_pair_search_seconds": t_pairs,
               "cases": []}
-    for name, mm, nn, nearc, comp, run in rows:
+    for name, mm, nn, nearc, comp, run, cpu in rows:
         ns = run / (mm * nn) * 1e9
-        print(f"{name:26s} {mm:6d} {nn:7d} {nearc:9d} {comp:10.2f} {run:8.3f} {ns:8.2f}")
+        print(f"{name:26s} {mm:6d} {nn:7d} {nearc:9d} {comp:10.2f} {run:8.3f} {cpu:7.3f} "
+              f"{ns:8.2f}")
         result["cases"].append({"name": name, "field_points": mm, "panels": nn,
                                 "near_pairs": nearc, "compile_seconds": comp,
-                                "run_seconds": run, "ns_per_panel_pair": ns})
+                                "run_seconds": run, "cpu_seconds": cpu,
+                                "ns_per_panel_pair": ns})
+    result["load_average"] = os.getloadavg()[0]
+    if args.grad:
+        rng = np.random.default_rng(0)
+        ws = jnp.asarray(rng.normal(size=(m, key.shape[0])))
+        wd = jnp.asarray(rng.normal(size=(m, key.shape[0])))
+        blades = copies.shape[0]
+        ang = 2 * np.pi * np.arange(blades) / blades
+        rot = np.zeros((blades, 3, 3))
+        rot[:, 0, 0] = 1
+        rot[:, 1, 1] = np.cos(ang)
+        rot[:, 1, 2] = -np.sin(ang)
+        rot[:, 2, 1] = np.sin(ang)
+        rot[:, 2, 2] = np.cos(ang)
+        rot = jnp.asarray(rot)
+
+        def objective(key_corners, ws, wd):
+            cp = jnp.einsum("kab,nib->knia", rot, key_corners)
+            pts = inf.panel_geometry(key_corners).centre
+            s_mat, d_mat = inf.influence_matrices(pts, cp, near=near_body,
+                                                  batch_size=args.batch_size)
+            return jnp.sum(ws * s_mat) + jnp.sum(wd * d_mat)
+
+        grad = jax.jit(jax.grad(objective))
+        compile_g, run_g, cpu_g, g = _time(grad, jnp.asarray(key), ws, wd, repeat=1)
+
+
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+        finite = bool(np.all(np.isfinite(np.asarray(g))))
+        print(f"reverse-mode gradient of the body matrices w.r.t. {key.shape[0]} key panels: "
+              f"compile {compile_g:.1f} s, run {run_g:.2f} s (forward {run_b:.2f} s), "
+              f"peak RSS of this process {peak:.0f} MB, finite {finite}")
+        result.update({"grad_seconds": run_g, "grad_compile_seconds": compile_g,
+                       "grad_over_forward": run_g / run_b, "peak_rss_mb": peak,
+                       "grad_finite": finite})
     total_run = run_b + run_w
     total_pairs = m * (n_body + n_wake)
     result["ns_per_panel_pair"] = total_run / total_pairs * 1e9

@@ -15,6 +15,8 @@ from diffprop.bem import influence as inf
 from diffprop.bem.influence_quadrature import projected_corners, quadrature_influence
 
 TWO_PI = 2 * np.pi
+exact_jit = jax.jit(inf.source_doublet_exact)
+far_jit = jax.jit(inf.source_doublet_far)
 
 SHAPES = {
     "square": [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]],
@@ -72,7 +74,7 @@ def test_exact_matches_quadrature(name):
     c = _rotated(SHAPES[name], 3)
     pts = _test_points(c, 4)
     qs, qd = quadrature_influence(pts, c, subdivisions=24, order=12)
-    es, ed = inf.source_doublet_exact(pts, c)
+    es, ed = exact_jit(pts, c)
     assert np.max(np.abs(es - qs)) < 1e-11 * np.max(np.abs(qs))
     assert np.max(np.abs(ed - qd)) < 1e-11 * np.max(np.abs(qd))
 
@@ -147,7 +149,7 @@ def test_far_field_accuracy(name):
     for rho, (bs, bd) in FAR_BOUNDS.items():
         pts = cen + rho * dm * dirs
         qs, qd = quadrature_influence(pts, c, subdivisions=6, order=12)
-        fs, fd = inf.source_doublet_far(pts, c)
+        fs, fd = far_jit(pts, c)
         assert np.max(np.abs(fs - qs) / qs) < bs, rho
         assert np.max(np.abs(fd - qd)) / (area / (rho * dm) ** 2) < bd, rho
 
@@ -192,10 +194,10 @@ def test_closed_cube_row_sums():
     off by at most the far-field error summed over the row (bound 2e-3)."""
     c = _cube(4)
     x = np.asarray(inf.panel_geometry(c).centre)
-    _, d = inf.influence_matrices(x, c, near="exact")
+    _, d = jax.jit(lambda p, q: inf.influence_matrices(p, q, near="exact"))(x, c)
     assert np.max(np.abs(np.sum(d, axis=1) + TWO_PI)) < 1e-12
     near = inf.find_near_pairs(x, c)
-    _, d = inf.influence_matrices(x, c, near=near)
+    _, d = jax.jit(lambda p, q, nr: inf.influence_matrices(p, q, near=nr))(x, c, near)
     assert np.max(np.abs(np.sum(d, axis=1) + TWO_PI)) < 2e-3
 
 
@@ -206,8 +208,8 @@ def test_sphere_row_sums_and_blend():
     c = _sphere()
     x = np.asarray(inf.panel_geometry(c).centre)
     near = inf.find_near_pairs(x, c)
-    s, d = jax.jit(lambda p, q: inf.influence_matrices(p, q, near=near))(x, c)
-    se, de = inf.influence_matrices(x, c, near="exact")
+    s, d = jax.jit(lambda p, q, nr: inf.influence_matrices(p, q, near=nr))(x, c, near)
+    se, de = jax.jit(lambda p, q: inf.influence_matrices(p, q, near="exact"))(x, c)
     assert np.max(np.abs(np.sum(de, axis=1) + TWO_PI)) < 2e-2
     assert np.max(np.abs(s - se) / se) < 4e-4
     assert np.max(np.abs(d - de)) < 1e-3
@@ -215,19 +217,28 @@ def test_sphere_row_sums_and_blend():
 
 
 def test_grouped_columns_and_doublet_matrix():
-    """Grouped corners (G, N, 4, 3) give the sum of the G separate matrices; doublet_matrix
-    equals the D of influence_matrices; batch size does not change the result."""
-    c = _sphere(6, 12)
+    """Grouped corners (G, N, 4, 3) give the sum of the G separate matrices (to rounding);
+    doublet_matrix equals the D of influence_matrices; chunk sizes do not change results;
+    many groups of few columns (the wake-strip path, a 0/1 matmul) likewise."""
+    c = _sphere(4, 8)
     rng = np.random.default_rng(10)
     groups = np.stack([c, c + np.array([2.5, 0, 0]), c * 1.3 + np.array([0, 3.0, 0])])
     x = np.asarray(inf.panel_geometry(c).centre) + 0.01 * rng.normal(size=(len(c), 3))
     near = inf.find_near_pairs(x, groups)
+    assemble = jax.jit(lambda p, q, nr: inf.influence_matrices(p, q, near=nr))
     s, d = inf.influence_matrices(x, groups, near=near, batch_size=7, pair_batch=100)
-    parts = [inf.influence_matrices(x, g, near=inf.find_near_pairs(x, g)) for g in groups]
+    size = near.field_index.shape[0]
+    parts = [assemble(x, g, inf.find_near_pairs(x, g, size=size)) for g in groups]
     assert np.allclose(s, sum(p[0] for p in parts), rtol=1e-13, atol=1e-13)
     assert np.allclose(d, sum(p[1] for p in parts), rtol=1e-13, atol=1e-13)
     d2 = inf.doublet_matrix(x, groups, near=near)
     assert np.allclose(d2, d, rtol=1e-13, atol=1e-13)
+    strips = np.concatenate([groups.reshape(-1, 4, 3)] * 2).reshape(48, 4, 4, 3)
+    d_s = inf.doublet_matrix(x, strips, near=inf.find_near_pairs(x, strips))
+    flat = strips.reshape(-1, 4, 3)
+    d_flat = inf.doublet_matrix(x, flat, near=inf.find_near_pairs(x, flat))
+    assert np.allclose(d_s, np.asarray(d_flat).reshape(len(x), 48, 4).sum(axis=1),
+                       rtol=1e-12, atol=1e-12)
 
 
 def test_near_pairs_cover_and_bucket():
@@ -247,6 +258,7 @@ def test_near_pairs_cover_and_bucket():
 # ----------------------------------------------------------------------- gradients
 
 
+@jax.jit
 def _grad_sum(points, corners):
     def f(p, q):
         s, d = inf.source_doublet_exact(p, q)
@@ -255,40 +267,29 @@ def _grad_sum(points, corners):
     return jax.grad(f, argnums=(0, 1))(points, corners)
 
 
-@pytest.mark.parametrize("name", list(SHAPES))
-def test_gradients_finite_at_special_points(name):
-    """No NaN/inf: field point = own centroid (computed from the same corners), corner mean,
-    in the plane outside, on an edge-line extension, for every shape (incl. triangles)."""
-    c = jnp.asarray(_rotated(SHAPES[name], 11))
-    cen, n, dm, _, l, _ = _geom(np.asarray(c))
-
-    def own_centroid(q):
+@jax.jit
+def _grad_own_centroid(q):
+    def f(q):
         s, d = inf.source_doublet_exact(inf.panel_geometry(q).area_centroid, q)
         return s + d
 
-    g = jax.grad(own_centroid)(c)
-    assert np.all(np.isfinite(g))
+    return jax.grad(f)(q)
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_gradients_finite_at_special_points(name):
+    """No NaN/inf: field point = own centroid (computed from the same corners), corner mean,
+    in the plane outside, just off the plane at the centroid, on an edge-line extension,
+    for every shape (incl. triangles)."""
+    c = jnp.asarray(_rotated(SHAPES[name], 11))
+    cen, n, dm, _, l, _ = _geom(np.asarray(c))
+    assert np.all(np.isfinite(_grad_own_centroid(c)))
     pts = jnp.asarray(np.stack([
         np.asarray(c).mean(axis=0), cen, cen + 1.5 * dm * l, cen + 1e-12 * n,
         np.asarray(c)[1] + 0.5 * (np.asarray(c)[1] - np.asarray(c)[0]),
     ]))
     gp, gc = _grad_sum(pts, jnp.broadcast_to(c, (len(pts), 4, 3)))
     assert np.all(np.isfinite(gp)) and np.all(np.isfinite(gc))
-
-
-def test_assembly_gradients_finite_self_and_triangles():
-    """jax.grad of sum(S) + sum(D) of the blended sphere matrices (triangle poles, self
-    pairs with the collocation point computed from the corners) is finite."""
-    c = jnp.asarray(_sphere(6, 10))
-    near = inf.find_near_pairs(np.asarray(inf.panel_geometry(c).centre), c)
-
-    def f(q):
-        x = inf.panel_geometry(q).centre
-        s, d = inf.influence_matrices(x, q, near=near)
-        return jnp.sum(s) + jnp.sum(d)
-
-    g = jax.grad(f)(c)
-    assert np.all(np.isfinite(g))
 
 
 def _fd_check(f, x, seed, h=1e-5):
@@ -311,10 +312,12 @@ def test_exact_kernel_ad_vs_fd(seed):
     pts[0] = cen + 1.3 * dm * l  # in the plane
     corners = jnp.broadcast_to(jnp.asarray(c), (6, 4, 3))
 
+    @jax.jit
     def f_corners(q):
         s, d = inf.source_doublet_exact(pts, q)
         return jnp.concatenate([s, d])
 
+    @jax.jit
     def f_points(p):
         s, d = inf.source_doublet_exact(p, corners)
         return jnp.concatenate([s, d])
@@ -323,31 +326,39 @@ def test_exact_kernel_ad_vs_fd(seed):
     assert _fd_check(f_points, jnp.asarray(pts), seed + 10) < 1e-6
 
 
-def test_assembly_ad_vs_fd_reverse_and_forward():
-    """Blended matrices of a perturbed sphere (pairs in every regime incl. the blend band):
-    reverse-mode gradient of a random linear functional vs central difference along a random
-    direction of the corners and of the field points: 1e-6 relative."""
+def test_assembly_gradients_finite_and_match_fd():
+    """Blended matrices of a perturbed, stretched sphere (triangle poles; pairs in every
+    regime incl. the blend band): the reverse-mode gradient of a random linear functional
+    matches a central difference (h = 1e-5, truncation ~1e-10) along a random direction to
+    1e-6 relative, (a) w.r.t. the corners with the collocation points = panel centres
+    computed from them (self pairs: they stay on their panel, D = PV 0), (b) w.r.t. field
+    points off the surface (a point leaving its own panel would jump by 2 pi)."""
     rng = np.random.default_rng(12)
-    c0 = _sphere(6, 10) * np.array([1.0, 1.0, 2.5])
+    c0 = _sphere(5, 8) * np.array([1.0, 1.0, 2.5])
     c0 = c0 + 0.02 * rng.normal(size=c0.shape)
-    x0 = np.asarray(inf.panel_geometry(c0).centre) + 0.05
-    near = inf.find_near_pairs(x0, c0)
-    ws = jnp.asarray(rng.normal(size=(len(x0), len(c0))))
-    wd = jnp.asarray(rng.normal(size=(len(x0), len(c0))))
+    x_on = np.asarray(inf.panel_geometry(c0).centre)
+    x_off = x_on + 0.05 * rng.normal(size=x_on.shape)
+    near_on = inf.find_near_pairs(x_on, c0)
+    near_off = inf.find_near_pairs(x_off, c0)
+    ws = jnp.asarray(rng.normal(size=(len(c0), len(c0))))
+    wd = jnp.asarray(rng.normal(size=(len(c0), len(c0))))
 
-    def f(q, p):
-        s, d = inf.influence_matrices(p, q, near=near, batch_size=16)
+    def f(x, q, nr):
+        s, d = inf.influence_matrices(x, q, near=nr, batch_size=16, pair_batch=256)
         return jnp.sum(ws * s) + jnp.sum(wd * d)
 
     f = jax.jit(f)
-    gq, gp = jax.grad(f, argnums=(0, 1))(jnp.asarray(c0), jnp.asarray(x0))
+    f_q = jax.jit(lambda q, nr: f(inf.panel_geometry(q).centre, q, nr))
+    gq = jax.jit(jax.grad(f_q))(jnp.asarray(c0), near_on)
+    gx = jax.jit(jax.grad(f))(jnp.asarray(x_off), jnp.asarray(c0), near_off)
+    assert np.all(np.isfinite(gq)) and np.all(np.isfinite(gx))
     vq = rng.normal(size=c0.shape)
-    vp = rng.normal(size=x0.shape)
+    vx = rng.normal(size=x_off.shape)
     h = 1e-5
-    fd_q = (f(c0 + h * vq, x0) - f(c0 - h * vq, x0)) / (2 * h)
-    fd_p = (f(c0, x0 + h * vp) - f(c0, x0 - h * vp)) / (2 * h)
+    fd_q = (f_q(c0 + h * vq, near_on) - f_q(c0 - h * vq, near_on)) / (2 * h)
+    fd_x = (f(x_off + h * vx, c0, near_off) - f(x_off - h * vx, c0, near_off)) / (2 * h)
     assert abs(float(jnp.sum(gq * vq)) - fd_q) < 1e-6 * abs(fd_q)
-    assert abs(float(jnp.sum(gp * vp)) - fd_p) < 1e-6 * abs(fd_p)
+    assert abs(float(jnp.sum(gx * vx)) - fd_x) < 1e-6 * abs(fd_x)
 
 
 def test_blend_is_smooth_across_the_band():
