@@ -256,7 +256,7 @@ def test_mesh_volume_and_projected_area_match_derived(cases, name):
 
     prop, mesh = cases[name]
     d = derived_quantities(prop)
-    bp = M.blade_panels(mesh)
+    bp = jax.jit(M.blade_panels)(mesh)
     c, n, a = (np.asarray(v) for v in (bp.centroids, bp.normals, bp.areas))
     flux = np.sum((c[:, 1] * n[:, 1] + c[:, 2] * n[:, 2]) / 2.0 * a)
     root = np.asarray(mesh.blade_nodes)[:, 0]

@@ -101,3 +101,34 @@ def test_closure_left_handed_hsp5():
     assert stats["closure"] < 1e-10 and stats["enclosed_volume_m3"] > 0.0
     M.check_mesh(mesh)
     assert math.isfinite(stats["body_area_m2"])
+
+
+def test_hub_nodes_gradient_matches_central_differences():
+    """The hub (incl. the LE row correction: arctan2, tan, max) is differentiable: d(hub . w)
+    w.r.t. a pitch scale and a skew shift, AD (jacfwd) = central differences (h = 1e-6)."""
+    import dataclasses
+
+    import jax.numpy as jnp
+
+    from diffprop.geometry.propeller import BladeTable, Propeller
+
+    r = np.linspace(0.2, 1.0, 6)
+    table = BladeTable(r_R=jnp.asarray(r), c_D=jnp.asarray(0.3 + 0.1 * r),
+                       P_D=jnp.asarray(1.1 - 0.1 * r), skew_deg=jnp.asarray(5 + 10 * r),
+                       rake_D=jnp.asarray(0.02 * r), t_D=jnp.asarray(0.05 - 0.04 * r),
+                       f_c=jnp.asarray(0.02 + 0.005 * r))
+    prop = Propeller(table=table, diameter_m=jnp.asarray(1.0), hub_radius_ratio=jnp.asarray(0.2),
+                     blades=4, rotation=1)
+    opts = M.MeshOptions(chordwise_panels=8, radial_panels=4, hub_upstream_panels=4,
+                         hub_downstream_panels=4, hub_circumferential_panels=4, wake_panels=4,
+                         zero_tip_chord=False)
+    w = jnp.asarray(np.random.default_rng(3).normal(size=(4 + 8 + 4 + 1, 5, 3)))
+
+    @jax.jit
+    def f(e):
+        t = dataclasses.replace(table, P_D=table.P_D * (1 + e[0]), skew_deg=table.skew_deg + e[1])
+        return jnp.sum(w * M.build_mesh(dataclasses.replace(prop, table=t), opts).hub_nodes)
+
+    ad = np.asarray(jax.jacfwd(f)(jnp.zeros(2)))
+    fd = np.array([(float(f(1e-6 * e)) - float(f(-1e-6 * e))) / 2e-6 for e in np.eye(2)])
+    np.testing.assert_allclose(ad, fd, rtol=1e-6, atol=1e-10)

@@ -85,7 +85,7 @@ def test_mesh_wake_normals_face_the_back():
     hands; the wake's first row is the blade's TE line."""
     for rotation in (1, -1):
         prop, opts = _small_mesh(rotation)
-        mesh = M.build_mesh(prop, opts)
+        mesh = jax.jit(M.build_mesh, static_argnums=1)(prop, opts)
         np.testing.assert_array_equal(np.asarray(mesh.wake_nodes[0]),
                                       np.asarray(mesh.blade_nodes[0]))
         wp = M.wake_panels(mesh)

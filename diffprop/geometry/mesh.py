@@ -31,6 +31,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -320,9 +321,17 @@ def all_wake_panels(mesh: PropellerMesh) -> Panels:
 
 # ---- checks ---------------------------------------------------------------------------------
 
+# compiled helpers for the concrete checks and exports (eager op-by-op dispatch is slow)
+_jit_all_body_panels = jax.jit(all_body_panels)
+_jit_blade_panels = jax.jit(blade_panels)
+_jit_hub_panels = jax.jit(hub_panels)
+_jit_wake_panels = jax.jit(wake_panels)
+_jit_all_wake_panels = jax.jit(all_wake_panels)
+
+
 def mesh_stats(mesh: PropellerMesh) -> dict:
     """Counts and closure figures of a concrete mesh (plain Python numbers)."""
-    body = all_body_panels(mesh)
+    body = _jit_all_body_panels(mesh)
     areas = np.asarray(body.areas)
     vec = np.asarray(body.vector_areas()).sum(axis=0)
     volume = float(np.sum(np.asarray(body.centroids) * np.asarray(body.vector_areas())) / 3.0)
@@ -390,7 +399,7 @@ def check_mesh(mesh: PropellerMesh, file: str = "<case>") -> None:
     """
     nc, mc = mesh.chordwise_panels, mesh.radial_panels
     r_R = np.asarray(mesh.node_r_m) / float(mesh.radius_m)
-    blade = blade_panels(mesh)
+    blade = _jit_blade_panels(mesh)
     tip = np.asarray(mesh.blade_nodes)[:, -1]
     tip_is_point = bool(np.all(np.abs(tip - tip[0]) <= 1e-12 * float(mesh.radius_m)))
     # a collapsed tip is a fan of triangles around one point: its normals turn by design
@@ -400,7 +409,7 @@ def check_mesh(mesh: PropellerMesh, file: str = "<case>") -> None:
         where = f" between r/R = {r_R[j]:.3f} and {r_R[j + 1]:.3f}" if j is not None else ""
         raise CaseError(f"{file}: blade mesh: {msg}{where}; the table's skew, rake or pitch "
                         "change too fast along the radius (smooth the table or refine it)")
-    hub = hub_panels(mesh)
+    hub = _jit_hub_panels(mesh)
     hub_shape = (mesh.hub_nodes.shape[0] - 1, mesh.hub_nodes.shape[1] - 1)
     msg = _fold_report(hub, hub_shape, radial_axis=-1)
     if msg is None:
@@ -415,7 +424,7 @@ def check_mesh(mesh: PropellerMesh, file: str = "<case>") -> None:
     if msg is not None:
         raise CaseError(f"{file}: hub mesh: {msg}; the blade root is too skewed or thick for "
                         "the hub sector (change hub_panels or the root section)")
-    wake = wake_panels(mesh)
+    wake = _jit_wake_panels(mesh)
     msg = _fold_report(wake, (mesh.wake_panel_count, mc), radial_axis=1, triangles=False)
     if msg is not None:
         raise CaseError(f"{file}: wake mesh: {msg}; check the wake pitch, or use more wake "

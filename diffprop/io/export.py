@@ -59,7 +59,7 @@ def body_triangles(mesh: M.PropellerMesh, tol_D: float = 1e-9):
     sector sides, axis points) are merged within ``tol_D * D``; triangles with a repeated vertex
     (collapsed panels) are dropped.
     """
-    body = M.all_body_panels(mesh)
+    body = M._jit_all_body_panels(mesh)
     corners = np.asarray(body.corners)                      # (N, 4, 3)
     pts = corners.reshape(-1, 3)
     tol = tol_D * 2.0 * float(mesh.radius_m)
@@ -134,7 +134,7 @@ def write_vtu(path: str | Path, mesh: M.PropellerMesh, fields: dict | None = Non
     points = np.concatenate(points)
     body_cells = np.concatenate(body_cells)
     blocks = [("quad", body_cells)]
-    body = M.all_body_panels(mesh)
+    body = M._jit_all_body_panels(mesh)
     areas = [np.asarray(body.areas)]
     normals = [np.asarray(body.normals)]
     n_body = len(body_cells)
@@ -142,7 +142,7 @@ def write_vtu(path: str | Path, mesh: M.PropellerMesh, fields: dict | None = Non
     if wake:
         wake_cells = np.concatenate(wake_cells)
         blocks.append(("quad", wake_cells))
-        wp = M.all_wake_panels(mesh)
+        wp = M._jit_all_wake_panels(mesh)
         areas.append(np.asarray(wp.areas))
         normals.append(np.asarray(wp.normals))
         n_wake = len(wake_cells)
