@@ -61,6 +61,7 @@ __all__ = [
     "all_body_panels",
     "all_wake_panels",
     "mesh_stats",
+    "ultimate_wake_pitch",
     "check_mesh",
 ]
 
@@ -196,7 +197,8 @@ def build_mesh(propeller: Propeller, options: MeshOptions | None = None,
 
     ``wake_pitch_m`` (MC + 1,) or scalar: near-wake pitch at the blade's node rows; default the
     blade's own pitch at each row (the solver normally passes a hydrodynamic pitch).
-    The ultimate wake uses ``wake_ultimate_pitch_ratio * wake_pitch_m``.
+    The ultimate wake uses ``wake_ultimate_pitch_ratio * ultimate_wake_pitch(wake_pitch_m, r_R,
+    wake_ultimate_pitch)`` (default: the r dr weighted mean pitch, one value for all radii).
     """
     options = MeshOptions() if options is None else options
     if not 0.0 < options.tip_r_R <= 1.0:
@@ -231,7 +233,7 @@ def build_mesh(propeller: Propeller, options: MeshOptions | None = None,
         te, wake_pitch, rotation=propeller.rotation, n_panels=options.wake_panels,
         length_m=options.wake_length_D * diameter, stations=options.wake_stations(),
         transition_m=(s1 * diameter, s2 * diameter),
-        ultimate_pitch_m=options.wake_ultimate_pitch_ratio * _ultimate_pitch(
+        ultimate_pitch_m=options.wake_ultimate_pitch_ratio * ultimate_wake_pitch(
             wake_pitch, r_R, options.wake_ultimate_pitch),
         contraction=options.wake_contraction)
 
@@ -245,8 +247,11 @@ def build_mesh(propeller: Propeller, options: MeshOptions | None = None,
         hub_blade_rows=(n_up, n_up + options.chordwise_panels))
 
 
-def _ultimate_pitch(wake_pitch, r_R, rule: str):
-    """Ultimate-wake pitch per node row: "local" or the r dr weighted mean ("mean")."""
+def ultimate_wake_pitch(wake_pitch, r_R, rule: str = "mean"):
+    """Ultimate-wake pitch per node row: ``"local"`` (unchanged) or ``"mean"``: one pitch for all
+    radii, ``int P_w r dr / int r dr`` (trapezoidal over the node rows ``r_R``). A per-strip
+    ultimate pitch that varies with radius shears the far sheet (neighbouring helices drift apart
+    by ``2 pi s (1/P_j - 1/P_j+1)``) and folds it on HSP-5 within 4 D."""
     if rule == "local":
         return wake_pitch
     if rule != "mean":
