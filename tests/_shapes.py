@@ -14,7 +14,8 @@ def sphere_nodes(n_polar: int, n_azimuth: int, radius: float = 1.0):
 
 
 def elliptic_wing(n_chord: int, n_span: int, aspect_ratio: float = 8.0,
-                  thickness_ratio: float = 0.06, n_wake: int = 24, wake_length: float = 30.0):
+                  thickness_ratio: float = 0.06, n_wake: int = 24, wake_length: float = 30.0,
+                  le_power: float = 1.0):
     """Elliptic planform (root chord 1, straight quarter-chord line), NACA 4-digit symmetric
     section, in the blade mesh convention: i = TE lower -> LE -> TE upper, j = span (-b/2 ..
     b/2, cosine spacing). Flow along +x, lift along +z. Returns (nodes, wake_nodes, span, area).
@@ -23,7 +24,7 @@ def elliptic_wing(n_chord: int, n_span: int, aspect_ratio: float = 8.0,
     s = np.linspace(0.0, np.pi, n_span + 1)
     y = -0.5 * span * np.cos(s)
     chord = np.sqrt(np.clip(1.0 - (2.0 * y / span) ** 2, 0.0, None))
-    xc = 0.5 * (1.0 - np.cos(np.pi * np.arange(n_chord + 1) / n_chord))
+    xc = 0.5 * (1.0 - np.cos(np.pi * (np.arange(n_chord + 1) / n_chord) ** le_power))
     half = 5.0 * thickness_ratio * (0.2969 * np.sqrt(xc) - 0.1260 * xc - 0.3516 * xc**2
                                     + 0.2843 * xc**3 - 0.1036 * xc**4)
     xs = np.concatenate([xc[::-1], xc[1:]])

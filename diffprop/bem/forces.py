@@ -1,7 +1,8 @@
 """Blade forces: pressure integration, section friction, KT, KQ, efficiency.
 
 Pressure (paper eq. 8, with the sign convention of docs/architecture.md):
-    F_p = - sum_i p_i n_i dS_i   over the key blade and hub sector, times Z.
+    F_p = - sum_i p_i n_i dS_i   over the key blade, times Z (the hub's force is reported
+    separately: open-water KT, KQ are blade values after the dummy-hub correction).
 Viscous correction (ITTC-style strip friction, Carlton 2007 ch. 6; the approach of PSF-2 and
 PROPAN): each blade panel carries a wall shear stress along the local surface flow
 
@@ -60,6 +61,7 @@ class PropellerForces:
     thrust_coefficient_inviscid: jnp.ndarray
     torque_coefficient_inviscid: jnp.ndarray
     efficiency_inviscid: jnp.ndarray
+    hub_thrust_coefficient: jnp.ndarray      # pressure force on the hub (not in KT)
 
 
 def _thrust_torque(panels, traction_per_area, rotation, blades):
@@ -72,11 +74,15 @@ def propeller_forces(panels, pressure, friction, *, blade_mask, rotation, blades
                      shaft_speed_rps, diameter_m, advance_ratio) -> PropellerForces:
     """Thrust, torque and coefficients from the panel pressures and friction tractions.
 
-    ``friction`` (N, 3) is the shear stress vector (zero on the hub), ``blade_mask`` (N,)
-    is 1 on blade panels; pressure acts on all key panels.
+    ``friction`` (N, 3) is the shear stress vector, ``blade_mask`` (N,) is 1 on blade panels.
+    KT and KQ are the blades' (pressure + friction), as an open-water test reports them after
+    the dummy-hub correction (ITTC 7.5-02-03-02.1); the hub's pressure force is returned
+    separately as ``hub_thrust_coefficient``.
     """
     pressure_traction = -pressure[:, None] * panels.normals
-    t_p, q_p = _thrust_torque(panels, pressure_traction, rotation, blades)
+    t_p, q_p = _thrust_torque(panels, pressure_traction * blade_mask[:, None], rotation, blades)
+    t_h, _ = _thrust_torque(panels, pressure_traction * (1.0 - blade_mask[:, None]), rotation,
+                            blades)
     t_f, q_f = _thrust_torque(panels, friction * blade_mask[:, None], rotation, blades)
     n, d = shaft_speed_rps, diameter_m
     kt_i = t_p / (density * n**2 * d**4)
@@ -90,4 +96,5 @@ def propeller_forces(panels, pressure, friction, *, blade_mask, rotation, blades
         efficiency=j * kt / (2.0 * jnp.pi * kq),
         thrust_coefficient_inviscid=kt_i, torque_coefficient_inviscid=kq_i,
         efficiency_inviscid=j * kt_i / (2.0 * jnp.pi * kq_i),
+        hub_thrust_coefficient=t_h / (density * n**2 * d**4),
     )

@@ -32,11 +32,13 @@ of the differentiated path), so reverse mode costs one adjoint (transposed) solv
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
+import numpy as np
 
 from diffprop._pytree import pytree_dataclass, static_field
 from diffprop.bem import influence
@@ -57,11 +59,19 @@ class BemBody:
                 TE back, j: root -> tip)
     wake_nodes  (NW+1, MC+1, 3) key wake sheet leaving patch 0's trailing edge, or None
     blades      number of symmetry copies about the x axis (1 for a wing or a sphere)
+    patch_flips per patch: reverse the corner order so normals point into the fluid
+                (``diffprop.geometry.mesh.blade_flip`` / ``hub_flip``); default all False
+    wake_flip   the same for the wake grid (normals toward the back side)
     """
 
     patches: tuple
     wake_nodes: jnp.ndarray | None
     blades: int = static_field(default=1)
+    patch_flips: tuple = static_field(default=())
+    wake_flip: bool = static_field(default=False)
+
+    def flip_of(self, k: int) -> bool:
+        return bool(self.patch_flips[k]) if self.patch_flips else False
 
     @property
     def lifting(self) -> bool:
@@ -81,14 +91,23 @@ class BemBody:
 
 
 def body_panels(body: BemBody):
-    """Panels of the key body, patches concatenated (row-major within each patch)."""
-    parts = [panels_from_grid(p) for p in body.patches]
-    return jax.tree.map(lambda *xs: jnp.concatenate(xs, axis=0), *parts)
+    """Panels of the key body, patches concatenated (row-major within each patch).
+
+    The collocation point of each panel is the area centroid of the *flat* panel that the
+    influence integrals use (corners projected on the plane through their mean, normal to
+    the diagonals' cross product). On a twisted blade panel the 3-D centroid lies off that
+    plane, where the doublet integral jumps by 2 pi; collocating on the flat panel keeps the
+    self term the principal value.
+    """
+    parts = [panels_from_grid(p, flip=body.flip_of(k)) for k, p in enumerate(body.patches)]
+    panels = jax.tree.map(lambda *xs: jnp.concatenate(xs, axis=0), *parts)
+    flat = influence.panel_geometry(panels.corners)
+    return dataclasses.replace(panels, centroids=flat.area_centroid)
 
 
-def wake_panel_corners(wake_nodes):
-    """(NW+1, MC+1, 3) -> (NW * MC, 4, 3) corners, normals toward the back side."""
-    return panels_from_grid(wake_nodes).corners
+def wake_panel_corners(body: BemBody):
+    """(NW * MC, 4, 3) corners of the key wake, normals toward the back side."""
+    return panels_from_grid(body.wake_nodes, flip=body.wake_flip).corners
 
 
 def split_patches(values, body: BemBody):
@@ -121,22 +140,40 @@ class NearLists:
     wake: tuple        # one per copy for the wake panels (or None)
 
 
-def body_near_pairs(body: BemBody) -> tuple:
-    """Pair lists (one per blade copy) for the exact near-field body integrals."""
+def _stable(near):
+    """The pair list with its concrete pair count dropped from the static structure, so that
+    lists of the same padded size share one compiled program."""
+    return dataclasses.replace(near, count=0)
+
+
+def _pairs(field_points, corners, blades: int, sizes):
+    copies = _copies(corners, blades)
+    out = []
+    for k in range(blades):
+        size = None if sizes is None else sizes[k]
+        out.append(_stable(influence.find_near_pairs(field_points, copies[k], size=size)))
+    return tuple(out)
+
+
+def body_near_pairs(body: BemBody, sizes=None) -> tuple:
+    """Pair lists (one per blade copy) for the exact near-field body integrals.
+
+    ``sizes``: optional padded length per copy (to reuse a compiled program)."""
     panels = body_panels(body)
-    copies = _copies(panels.corners, body.blades)
-    return tuple(influence.find_near_pairs(panels.centroids, copies[k])
-                 for k in range(body.blades))
+    return _pairs(panels.centroids, panels.corners, body.blades, sizes)
 
 
-def wake_near_pairs(body: BemBody) -> tuple:
+def wake_near_pairs(body: BemBody, sizes=None) -> tuple:
     """Pair lists (one per blade copy) for the exact near-field wake integrals."""
     if not body.lifting:
         return ()
     panels = body_panels(body)
-    copies = _copies(wake_panel_corners(body.wake_nodes), body.blades)
-    return tuple(influence.find_near_pairs(panels.centroids, copies[k])
-                 for k in range(body.blades))
+    return _pairs(panels.centroids, wake_panel_corners(body), body.blades, sizes)
+
+
+def pair_list_sizes(pairs: tuple, growth: float = 1.25) -> tuple:
+    """Padded sizes with head room, for lists that will be rebuilt as the geometry moves."""
+    return tuple(int(256 * np.ceil(growth * p.valid.shape[0] / 256)) for p in pairs)
 
 
 def near_lists(body: BemBody) -> NearLists:
@@ -171,7 +208,7 @@ def assemble_wake(body: BemBody, near: NearLists):
     """W (N, MC): doublet influence of each wake strip (all Z copies, whole strip length)."""
     panels = body_panels(body)
     nw, mc = body.wake_nodes.shape[0] - 1, body.wake_nodes.shape[1] - 1
-    copies = _copies(wake_panel_corners(body.wake_nodes), body.blades)
+    copies = _copies(wake_panel_corners(body), body.blades)
     w = jnp.zeros((panels.areas.shape[0], mc))
     for k in range(body.blades):
         d_k = influence.doublet_matrix(panels.centroids, copies[k], near=near.wake[k])

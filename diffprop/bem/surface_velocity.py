@@ -3,7 +3,8 @@
 The perturbation potential phi is known at the panel centroids. Its tangential gradient is
 found from second-order, non-uniform finite differences along the two grid directions
 (arc length between neighbouring centroids; one-sided three-point formulas at the grid
-edges: the trailing edge, the root and the tip). The two grid directions t_1, t_2 are not
+edges: the trailing edge, the root and the tip). Each arc direction is the centroid-line
+direction projected on the panel's tangent plane. The two grid directions t_1, t_2 are not
 orthogonal on a skewed blade, so the gradient g is the solution of the metric system
 
     g . t_1 = d phi / d s_1,   g . t_2 = d phi / d s_2,   g . n = 0
@@ -43,6 +44,11 @@ def _derivative_along(values, points, axis: int):
     return jnp.moveaxis(deriv, 0, axis), jnp.moveaxis(direction, 0, axis)
 
 
+def _tangent_unit(t, n):
+    t = t - jnp.sum(t * n, axis=-1, keepdims=True) * n
+    return t / _norm(t)[..., None]
+
+
 def tangential_gradient(values, centroids, normals):
     """Surface gradient of a centroid field on one structured patch.
 
@@ -51,6 +57,11 @@ def tangential_gradient(values, centroids, normals):
     """
     d1, t1 = _derivative_along(values, centroids, 0)
     d2, t2 = _derivative_along(values, centroids, 1)
+    # d/ds is an arc-length derivative: its direction is the tangent of the arc at the panel,
+    # i.e. the centroid-line direction projected on the panel's tangent plane (without the
+    # projection a curved surface, e.g. a leading edge, inflates the velocity by 1/cos).
+    t1 = _tangent_unit(t1, normals)
+    t2 = _tangent_unit(t2, normals)
     metric = jnp.stack([t1, t2, normals], axis=-2)          # (I, J, 3, 3) rows
     rhs = jnp.stack([d1, d2, jnp.zeros_like(d1)], axis=-1)
     return jnp.linalg.solve(metric, rhs[..., None])[..., 0]

@@ -1,0 +1,370 @@
+"""Open-water analysis: one entry function from a propeller to KT, KQ, eta vs J.
+
+    curve = open_water(propeller, [0.5, 0.7, 0.833], conditions=OpenWaterConditions(...))
+
+Steps (paper Fig. 8; eqs. 2-9):
+1. geometry -> key blade + hub sector panels (``diffprop.geometry.mesh.build_mesh``);
+2. J-independent body matrices A = 2 pi I - D and S, one LU (``solver.assemble_body``);
+3. for each J: wake sheet with its pitch (undisturbed inflow with a floor, or aligned with
+   the mean induced velocity by a fixed point), wake matrix W (N x MC), solve with the Kutta
+   condition (linear Morino or iterative pressure Kutta), surface velocity, pressure, forces
+   with the strip friction correction.
+
+Wake pitch (docs/bem.md):
+* ``"undisturbed"``: P_w = max(J D, floor * P(r)) (smooth maximum), the hydrodynamic pitch of
+  the undisturbed inflow with a floor at ``wake_pitch_floor`` times the blade pitch so that J
+  near 0 does not collapse the sheet;
+* ``"aligned"``: the sheet follows the mean induced velocity at the blade from the computed
+  circulation Gamma(r) (lifting-line relations, Kerwin & Lee 1978; Breslin & Andersen 1994
+  ch. 8): u_t = Z Gamma / (4 pi r), u_a (V_A + u_a) = u_t (omega r - u_t) (induced velocity
+  normal to the resultant inflow), P_w = 2 pi r (V_A + u_a) / (omega r - u_t); iterated to a
+  fixed point with its own convergence flag.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from diffprop._pytree import pytree_dataclass, static_field
+from diffprop.bem import solver
+from diffprop.bem.forces import (
+    PropellerForces,
+    friction_traction,
+    propeller_forces,
+    section_form_factor,
+    strip_friction_coefficient,
+)
+from diffprop.bem.kinematics import inflow_velocity
+from diffprop.geometry import mesh as mesh_mod
+from diffprop.geometry import wake as wake_mod
+from diffprop.geometry.propeller import Propeller
+from diffprop.geometry.radial import has_zero_tip_chord, interpolate_table
+
+
+@pytree_dataclass
+class OpenWaterConditions:
+    """Operating conditions of an open-water test.
+
+    shaft_speed_rps        n; sets V_A = J n D (KT, KQ do not depend on it inviscidly)
+    density_kg_m3          rho
+    kinematic_viscosity    nu, m^2/s (used when ``reynolds_07R`` is None)
+    reynolds_07R           if given: the section Reynolds number at 0.7 R, V_R(0.7R) c(0.7R)/nu,
+                           held at this value at every J (nu is set accordingly)
+    """
+
+    shaft_speed_rps: float = 10.0
+    density_kg_m3: float = 1000.0
+    kinematic_viscosity: float = 1.14e-6
+    reynolds_07R: float | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class SolverSettings:
+    kutta: str = "pressure"                 # "pressure" or "linear"
+    wake_pitch: str = "aligned"             # "aligned" or "undisturbed"
+    wake_pitch_floor: float = 0.5           # fraction of the blade pitch
+    kutta_tolerance: float = 1e-12
+    kutta_max_iterations: int = 30
+    alignment_tolerance: float = 1e-6       # relative change of the wake pitch
+    alignment_max_iterations: int = 12
+    alignment_relaxation: float = 1.0
+    friction: bool = True
+
+
+@pytree_dataclass
+class StripData:
+    """Per radial strip of the key blade: centre radius, chord, t/c (from the blade nodes)."""
+
+    radius_m: jnp.ndarray
+    chord_m: jnp.ndarray
+    thickness_ratio: jnp.ndarray
+
+
+def strip_data(blade_nodes) -> StripData:
+    """Chord = |LE - TE| of each node row, averaged over a strip; t/c = max |face - back|/c."""
+    nc = (blade_nodes.shape[0] - 1) // 2
+    le, te = blade_nodes[nc], 0.5 * (blade_nodes[0] + blade_nodes[-1])
+    chord_nodes = jnp.linalg.norm(le - te, axis=-1)
+    face = blade_nodes[: nc + 1]
+    back = blade_nodes[::-1][: nc + 1]
+    thick_nodes = jnp.max(jnp.linalg.norm(face - back, axis=-1), axis=0)
+    r_nodes = jnp.linalg.norm(blade_nodes[nc, :, 1:], axis=-1)
+    mid = lambda a: 0.5 * (a[1:] + a[:-1])
+    chord = mid(chord_nodes)
+    thick = mid(thick_nodes)
+    return StripData(mid(r_nodes), chord, thick / jnp.where(chord > 0, chord, 1.0))
+
+
+# ----------------------------------------------------------------------------------------
+@pytree_dataclass
+class OpenWaterPoint:
+    """Everything computed at one advance ratio."""
+
+    advance_ratio: jnp.ndarray
+    forces: PropellerForces
+    flow: solver.FlowSolution
+    wake_pitch_m: jnp.ndarray            # (2, MC+1) near / ultimate, at the TE nodes
+    circulation: jnp.ndarray             # G = Gamma / (2 pi R V_A) per strip
+    strip_radius_m: jnp.ndarray
+    wake_converged: jnp.ndarray
+    wake_iterations: jnp.ndarray
+    wake_nodes: jnp.ndarray
+
+
+@pytree_dataclass
+class OpenWaterModel:
+    """The J-independent part: mesh, body matrices and their factorisation."""
+
+    propeller: Propeller
+    mesh: object
+    matrices: solver.BodyMatrices
+    factors: solver.Factorisation
+    near: solver.NearLists
+    strips: StripData
+    blade_pitch_nodes_m: jnp.ndarray     # blade pitch at the TE node radii
+    options: object = static_field(default=None)
+
+
+def _body(mesh, wake_nodes):
+    return solver.BemBody(
+        (mesh.blade_nodes, mesh.hub_nodes), wake_nodes, mesh.blades,
+        patch_flips=(mesh_mod.blade_flip(mesh.rotation), mesh_mod.hub_flip(mesh.rotation)),
+        wake_flip=mesh_mod.wake_flip(mesh.rotation))
+
+
+def prepare(propeller: Propeller, options=None) -> OpenWaterModel:
+    """Mesh the propeller and assemble/factorise the J-independent body matrices."""
+    options = options if options is not None else mesh_mod.MeshOptions()
+    if options.zero_tip_chord is None:
+        options = options.replace(zero_tip_chord=has_zero_tip_chord(propeller.table))
+    mesh = mesh_mod.build_mesh(propeller, options)
+    # mesh_mod.check_mesh(mesh, propeller.name)
+    body = _body(mesh, None)
+    near_b = solver.NearLists(solver.body_near_pairs(body), ())
+    matrices = _assemble_body_jit(body, near_b)
+    factors = solver.factorise(matrices.dipole)
+    tab = interpolate_table(propeller.table, mesh.node_r_m / mesh.radius_m,
+                            hub_radius_ratio=propeller.hub_radius_ratio,
+                            zero_tip_chord=options.zero_tip_chord)
+    pitch = tab.P_D * propeller.diameter_m
+    return OpenWaterModel(propeller, mesh, matrices, factors, near_b,
+                          strip_data(mesh.blade_nodes), pitch, options)
+
+
+@jax.jit
+def _assemble_body_jit(body, near):
+    return solver.assemble_body(body, near)
+
+
+def smooth_max(a, b, width):
+    """max(a, b) smoothed over ``width`` (differentiable everywhere)."""
+    return 0.5 * (a + b + jnp.sqrt((a - b) ** 2 + width**2))
+
+
+def undisturbed_wake_pitch(model: OpenWaterModel, advance_ratio, floor: float):
+    """P_w = smooth max(J D, floor * P(r)) at the trailing-edge node radii, as a (near,
+    ultimate) pair (2, MC+1) of equal rows."""
+    d = model.propeller.diameter_m
+    p = smooth_max(advance_ratio * d + 0.0 * model.blade_pitch_nodes_m,
+                   floor * model.blade_pitch_nodes_m, 0.02 * d)
+    return jnp.stack([p, p])
+
+
+def aligned_wake_pitch(model: OpenWaterModel, flow: solver.FlowSolution, advance_ratio,
+                       shaft_speed_rps, floor: float):
+    """Near- and ultimate-wake pitch (2, MC+1) from the mean induced velocity of the computed
+    circulation (module docstring): at the blade u_t = Z Gamma / (4 pi r) and u_a from
+    u_a (V_A + u_a) = u_t (omega r - u_t); in the ultimate wake both are doubled."""
+    prop = model.propeller
+    n, d = shaft_speed_rps, prop.diameter_m
+    va = advance_ratio * n * d
+    r = model.strips.radius_m
+    omega_r = 2.0 * jnp.pi * n * r
+    ut_disc = prop.blades * flow.wake_jump / (4.0 * jnp.pi * r)
+
+    def pitch_for(ut):
+        disc = 0.25 * va**2 + ut * (omega_r - ut)
+        ok = disc > 0
+        ua = -0.5 * va + jnp.where(ok, jnp.sqrt(jnp.where(ok, disc, 1.0)), 0.0)
+        strips = 2.0 * jnp.pi * r * (va + ua) / (omega_r - ut)
+        nodes = jnp.concatenate([
+            (1.5 * strips[0] - 0.5 * strips[1])[None],
+            0.5 * (strips[1:] + strips[:-1]),
+            (1.5 * strips[-1] - 0.5 * strips[-2])[None],
+        ])
+        return smooth_max(nodes, floor * model.blade_pitch_nodes_m, 0.02 * d)
+
+    return jnp.stack([pitch_for(ut_disc), pitch_for(2.0 * ut_disc)])
+
+
+def wake_nodes_for(model: OpenWaterModel, wake_pitch_m):
+    """The wake sheet for a (near, ultimate) pitch pair (2, MC+1) at the trailing-edge rows.
+
+    The sheet blends from the near pitch to the ultimate pitch over the mesh options'
+    transition region (``diffprop.geometry.wake.helical_wake``).
+    """
+    opts, mesh = model.options, model.mesh
+    d = model.propeller.diameter_m
+    s1, s2 = opts.wake_transition_D
+    return wake_mod.helical_wake(
+        mesh.trailing_edge_nodes, wake_pitch_m[0], rotation=mesh.rotation,
+        n_panels=opts.wake_panels, length_m=opts.wake_length_D * d,
+        stations=opts.wake_stations(), transition_m=(s1 * d, s2 * d),
+        ultimate_pitch_m=wake_pitch_m[1], contraction=opts.wake_contraction)
+
+
+@partial(jax.jit, static_argnames=("kutta", "tolerance", "max_iterations", "friction"))
+def _solve_with_wake(model: OpenWaterModel, wake_nodes, near_wake, advance_ratio,
+                     conditions: OpenWaterConditions, *, kutta, tolerance, max_iterations,
+                     friction):
+    body = _body(model.mesh, wake_nodes)
+    near = solver.NearLists(model.near.body, near_wake)
+    w = solver.assemble_wake(body, near)
+    panels = solver.body_panels(body)
+    prop = model.propeller
+    n, d = conditions.shaft_speed_rps, prop.diameter_m
+    va = advance_ratio * n * d
+    inflow = inflow_velocity(panels.centroids, va, n, model.mesh.rotation)
+    flow = solver.solve_flow(body, model.matrices, model.factors, inflow, w,
+                             density=conditions.density_kg_m3, kutta=kutta,
+                             tolerance=tolerance, max_iterations=max_iterations)
+    forces = point_forces(model, flow, panels, advance_ratio, conditions, friction=friction)
+    return flow, forces
+
+
+def section_reynolds(model: OpenWaterModel, advance_ratio, conditions: OpenWaterConditions):
+    """Re_s = V_R(r) c(r) / nu per strip; with ``reynolds_07R`` nu is chosen so Re(0.7R) matches."""
+    prop = model.propeller
+    n, d = conditions.shaft_speed_rps, prop.diameter_m
+    va = advance_ratio * n * d
+    r, c = model.strips.radius_m, model.strips.chord_m
+    vr = jnp.sqrt(va**2 + (2.0 * jnp.pi * n * r) ** 2)
+    if conditions.reynolds_07R is None:
+        nu = conditions.kinematic_viscosity
+    else:
+        r07 = 0.7 * prop.radius_m
+        c07 = jnp.interp(r07, r, c)
+        vr07 = jnp.sqrt(va**2 + (2.0 * jnp.pi * n * r07) ** 2)
+        nu = vr07 * c07 / conditions.reynolds_07R
+    return vr * c / nu
+
+
+def point_forces(model, flow, panels, advance_ratio, conditions, *, friction=True):
+    prop = model.propeller
+    nb = model.mesh.blade_nodes
+    n_blade = (nb.shape[0] - 1) * (nb.shape[1] - 1)
+    n_total = panels.areas.shape[0]
+    mask = (jnp.arange(n_total) < n_blade).astype(float)
+    if friction:
+        re = section_reynolds(model, advance_ratio, conditions)
+        cf = strip_friction_coefficient(re)
+        k = section_form_factor(model.strips.thickness_ratio)
+        mc = nb.shape[1] - 1
+        cf_panel = jnp.concatenate([jnp.tile(cf, nb.shape[0] - 1), jnp.zeros(n_total - n_blade)])
+        k_panel = jnp.concatenate([jnp.tile(k, nb.shape[0] - 1), jnp.ones(n_total - n_blade)])
+        del mc
+        tau = friction_traction(flow.velocity, conditions.density_kg_m3, cf_panel, k_panel)
+    else:
+        tau = jnp.zeros_like(flow.velocity)
+    return propeller_forces(
+        panels, flow.pressure, tau, blade_mask=mask, rotation=model.mesh.rotation,
+        blades=prop.blades, density=conditions.density_kg_m3,
+        shaft_speed_rps=conditions.shaft_speed_rps, diameter_m=prop.diameter_m,
+        advance_ratio=advance_ratio)
+
+
+def solve_point(model: OpenWaterModel, advance_ratio: float,
+                conditions: OpenWaterConditions | None = None,
+                settings: SolverSettings | None = None,
+                initial_wake_pitch=None) -> OpenWaterPoint:
+    """Solve one advance ratio (concrete driver: near lists are rebuilt for each wake)."""
+    conditions = conditions or OpenWaterConditions()
+    settings = settings or SolverSettings()
+    j = jnp.asarray(float(advance_ratio))
+    pitch = (initial_wake_pitch if initial_wake_pitch is not None
+             else undisturbed_wake_pitch(model, j, settings.wake_pitch_floor))
+    kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
+              max_iterations=settings.kutta_max_iterations, friction=settings.friction)
+    converged, it = True, 0
+    while True:
+        wake_nodes = wake_nodes_for(model, pitch)
+        near_w = _wake_near(model, wake_nodes)
+        flow, forces = _solve_with_wake(model, wake_nodes, near_w, j, conditions, **kw)
+        if settings.wake_pitch != "aligned":
+            break
+        new = aligned_wake_pitch(model, flow, j, conditions.shaft_speed_rps,
+                                 settings.wake_pitch_floor)
+        change = float(jnp.max(jnp.abs(new - pitch)) / jnp.max(jnp.abs(pitch)))
+        it += 1
+        if change < settings.alignment_tolerance:
+            break
+        if it >= settings.alignment_max_iterations:
+            converged = False
+            break
+        a = settings.alignment_relaxation
+        pitch = a * new + (1 - a) * pitch
+    prop = model.propeller
+    va = j * conditions.shaft_speed_rps * prop.diameter_m
+    circ = flow.wake_jump / (2.0 * jnp.pi * prop.radius_m * jnp.where(va > 0, va, 1.0))
+    return OpenWaterPoint(j, forces, flow, pitch, circ, model.strips.radius_m,
+                          jnp.asarray(converged), jnp.asarray(it), wake_nodes)
+
+
+_WAKE_LIST_SIZES: dict = {}
+
+
+def _wake_near(model, wake_nodes):
+    """Wake pair lists padded to a size kept per mesh shape (one compiled program per mesh)."""
+    body = _body(model.mesh, wake_nodes)
+    key = (wake_nodes.shape, model.mesh.blade_nodes.shape, model.mesh.hub_nodes.shape)
+    sizes = _WAKE_LIST_SIZES.get(key)
+    try:
+        pairs = solver.wake_near_pairs(body, sizes)
+    except ValueError:          # more pairs than the kept size: grow it (one recompile)
+        pairs = solver.wake_near_pairs(body, None)
+        sizes = None
+    if sizes is None:
+        _WAKE_LIST_SIZES[key] = solver.pair_list_sizes(pairs)
+        pairs = solver.wake_near_pairs(body, _WAKE_LIST_SIZES[key])
+    return pairs
+
+
+@pytree_dataclass
+class OpenWaterCurve:
+    advance_ratio: np.ndarray
+    thrust_coefficient: np.ndarray
+    torque_coefficient: np.ndarray
+    efficiency: np.ndarray
+    thrust_coefficient_inviscid: np.ndarray
+    torque_coefficient_inviscid: np.ndarray
+    kutta_converged: np.ndarray
+    wake_converged: np.ndarray
+    points: tuple
+
+
+def open_water(propeller: Propeller, advance_ratios, *, conditions=None, settings=None,
+               mesh_options=None, model: OpenWaterModel | None = None) -> OpenWaterCurve:
+    """KT, KQ, eta (viscous-corrected and inviscid) at each advance ratio."""
+    model = model or prepare(propeller, mesh_options)
+    points, pitch = [], None
+    for j in advance_ratios:
+        p = solve_point(model, j, conditions, settings, initial_wake_pitch=pitch)
+        pitch = p.wake_pitch_m if (settings or SolverSettings()).wake_pitch == "aligned" else None
+        points.append(p)
+    col = lambda f: np.array([float(f(p)) for p in points])
+    return OpenWaterCurve(
+        advance_ratio=np.asarray(advance_ratios, float),
+        thrust_coefficient=col(lambda p: p.forces.thrust_coefficient),
+        torque_coefficient=col(lambda p: p.forces.torque_coefficient),
+        efficiency=col(lambda p: p.forces.efficiency),
+        thrust_coefficient_inviscid=col(lambda p: p.forces.thrust_coefficient_inviscid),
+        torque_coefficient_inviscid=col(lambda p: p.forces.torque_coefficient_inviscid),
+        kutta_converged=np.array([bool(p.flow.kutta_converged) for p in points]),
+        wake_converged=np.array([bool(p.wake_converged) for p in points]),
+        points=tuple(points),
+    )

@@ -1,0 +1,80 @@
+"""Case-file parsing for the open-water stage: ``[conditions.openwater]`` and ``[bem]``.
+
+``[conditions.openwater]`` (all optional):
+
+    shaft_speed_rps = 10.0          # n; with [water] it sets the Reynolds number
+    reynolds_07R = 1.0e6            # or: section Reynolds number at 0.7R, held at every J
+    advance_ratios = [0.5, 0.7]     # default J list for `diffprop openwater`
+    shaft_depth_m = 0.5             # shaft-axis depth below the free surface (cavitation)
+    atmospheric_pressure_Pa = 101325.0
+
+``[bem]`` (all optional): ``kutta = "pressure" | "linear"``, ``wake_pitch = "aligned" |
+"undisturbed"``, ``wake_pitch_floor`` (fraction of the blade pitch, 0.05 .. 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from diffprop.bem.cavitation import CavitationConditions
+from diffprop.bem.openwater import OpenWaterConditions, SolverSettings
+from diffprop.errors import CaseError
+from diffprop.fluid.water import water_properties
+from diffprop.io.case import Case
+from diffprop.io.hull_case import load_water
+
+DEFAULT_ADVANCE_RATIOS = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+
+
+@dataclass(frozen=True)
+class OpenWaterCase:
+    conditions: OpenWaterConditions
+    settings: SolverSettings
+    cavitation: CavitationConditions | None
+    advance_ratios: tuple[float, ...]
+
+
+def load_openwater_case(case: Case) -> OpenWaterCase:
+    water = load_water(case) if case.has("water") else water_properties("fresh", 15.0)
+    shaft, re07, js, cav = 10.0, None, DEFAULT_ADVANCE_RATIOS, None
+    cond = case.data.get("conditions", {}).get("openwater")
+    if cond is not None:
+        sec = case.section("conditions").sub("openwater")
+        shaft = sec.number("shaft_speed_rps", default=None, gt=0.0, le=1000.0)
+        re07 = sec.number("reynolds_07R", default=None, ge=1e4, le=1e10)
+        if shaft is None:
+            shaft = 10.0
+        if sec.has("advance_ratios"):
+            values = sec.table["advance_ratios"]
+            sec._used.add("advance_ratios")
+            if (not isinstance(values, list) or not values
+                    or not all(isinstance(v, (int, float)) for v in values)):
+                raise sec.error("advance_ratios", "must be a non-empty list of numbers")
+            if any(not (0.0 <= v <= 3.0) for v in values):
+                raise sec.error("advance_ratios", "values must lie in 0 .. 3")
+            js = tuple(float(v) for v in values)
+        depth = sec.number("shaft_depth_m", default=None, gt=0.0, le=1e4)
+        patm = sec.number("atmospheric_pressure_Pa", default=101325.0, ge=0.0, le=1e7)
+        if depth is not None:
+            cav = CavitationConditions(shaft_depth_m=depth, atmospheric_pressure_Pa=patm,
+                                       vapour_pressure_Pa=float(water.vapour_pressure_Pa))
+        for key in list(sec.table):
+            if key not in sec._used and key not in _IGNORED_HERE:
+                raise CaseError(f"{case.file}: [conditions.openwater] unknown key '{key}'")
+    conditions = OpenWaterConditions(
+        shaft_speed_rps=shaft, density_kg_m3=float(water.density_kg_m3),
+        kinematic_viscosity=float(water.kinematic_viscosity_m2_s), reynolds_07R=re07)
+    settings = SolverSettings()
+    if case.has("bem"):
+        b = case.section("bem")
+        settings = SolverSettings(
+            kutta=b.choice("kutta", ("pressure", "linear"), default="pressure"),
+            wake_pitch=b.choice("wake_pitch", ("aligned", "undisturbed"), default="aligned"),
+            wake_pitch_floor=b.number("wake_pitch_floor", default=0.5, ge=0.05, le=1.0),
+        )
+        b.finish()
+    return OpenWaterCase(conditions, settings, cav, js)
+
+
+# keys of [conditions.openwater] read by other stages (none yet)
+_IGNORED_HERE: tuple[str, ...] = ()
