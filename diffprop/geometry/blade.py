@@ -47,20 +47,25 @@ __all__ = [
     "blade_nodes",
 ]
 
-CHORDWISE_SPACINGS = ("cosine", "uniform")
+CHORDWISE_SPACINGS = ("cosine", "cosine-le", "uniform")
 RADIAL_SPACINGS = ("cosine", "half-cosine", "uniform")
 
 
 def chordwise_stations(n_panels: int, spacing="cosine") -> np.ndarray:
     """Chord fractions x/c of the NC + 1 section nodes, LE (0) to TE (1), static numpy.
 
-    ``"cosine"``: ``x = (1 - cos(pi k / NC)) / 2`` (refined at both edges); ``"uniform"``; or a
+    ``"cosine"``: ``x = (1 - cos(pi k / NC)) / 2`` (refined at both edges); ``"cosine-le"``:
+    ``x = (1 - cos(pi (k / NC)^2)) / 2`` (much finer at the leading edge); ``"uniform"``; or a
     user sequence (strictly increasing from 0 to 1).
     """
     if isinstance(spacing, str):
         k = np.arange(n_panels + 1) / n_panels
         if spacing == "cosine":
             x = 0.5 * (1.0 - np.cos(np.pi * k))
+        elif spacing == "cosine-le":
+            # cosine in u = k^2: the first node at x ~ (pi / NC^2)^2 / 4, a fraction of the
+            # leading-edge radius, so the suction peak is resolved (docs/bem.md)
+            x = 0.5 * (1.0 - np.cos(np.pi * k**2))
         elif spacing == "uniform":
             x = k
         else:

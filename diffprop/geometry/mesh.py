@@ -74,7 +74,7 @@ class MeshOptions:
 
     chordwise_panels NC   panels on EACH side (face and back): a blade has 2 NC MC panels
     radial_panels MC      panels from root to tip
-    chordwise_spacing     "cosine" | "uniform" | tuple of NC + 1 chord fractions 0 .. 1
+    chordwise_spacing     "cosine-le" (default) | "cosine" | "uniform" | tuple of NC + 1 fractions
     radial_spacing        "cosine" (refined at root and tip) | "half-cosine" (tip) | "uniform"
                           | tuple of MC + 1 fractions 0 .. 1
     tip_r_R               radius of the last node row / R (<= 1): the blade is gridded up to
@@ -102,7 +102,7 @@ class MeshOptions:
 
     chordwise_panels: int = 20
     radial_panels: int = 16
-    chordwise_spacing: str | tuple = "cosine"
+    chordwise_spacing: str | tuple = "cosine-le"
     radial_spacing: str | tuple = "cosine"
     tip_r_R: float = 1.0
     zero_tip_chord: bool | None = None

@@ -4,7 +4,7 @@ Keys (all optional; unknown keys are errors; defaults are ``MeshOptions()``'s)::
 
     [mesh]
     panels = [20, 16]            # [NC, MC]: NC chordwise panels on EACH side, MC radial panels
-    chordwise_spacing = "cosine" # "cosine" | "uniform"
+    chordwise_spacing = "cosine-le" # "cosine-le" | "cosine" | "uniform"
     radial_spacing = "cosine"    # "cosine" (root and tip refined) | "half-cosine" (tip) | "uniform"
     tip_r_R = 1.0                # last node row / R, 0.9 .. 1 (closed there by a knife edge)
     hub_panels = [10, 12, 8]     # [upstream axial, downstream axial, circumferential per sector]
@@ -75,7 +75,7 @@ def mesh_options(case: Case | None, *, panels: tuple[int, int] | None = None,
         pair = _int_list(sec, "panels", 2, 1, 400)
         if pair is not None:
             changes["chordwise_panels"], changes["radial_panels"] = pair
-        changes["chordwise_spacing"] = sec.choice("chordwise_spacing", ("cosine", "uniform"),
+        changes["chordwise_spacing"] = sec.choice("chordwise_spacing", ("cosine-le", "cosine", "uniform"),
                                                   default=opts.chordwise_spacing)
         changes["radial_spacing"] = sec.choice("radial_spacing",
                                                ("cosine", "half-cosine", "uniform"),
