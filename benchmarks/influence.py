@@ -151,15 +151,15 @@ def main(argv=None):
         rot[:, 2, 2] = np.cos(ang)
         rot = jnp.asarray(rot)
 
-        def objective(key_corners, ws, wd):
+        def objective(key_corners, ws, wd, near):
             cp = jnp.einsum("kab,nib->knia", rot, key_corners)
             pts = inf.panel_geometry(key_corners).centre
-            s_mat, d_mat = inf.influence_matrices(pts, cp, near=near_body,
+            s_mat, d_mat = inf.influence_matrices(pts, cp, near=near,
                                                   batch_size=args.batch_size)
             return jnp.sum(ws * s_mat) + jnp.sum(wd * d_mat)
 
         grad = jax.jit(jax.grad(objective))
-        compile_g, run_g, cpu_g, g = _time(grad, jnp.asarray(key), ws, wd, repeat=1)
+        compile_g, run_g, cpu_g, g = _time(grad, jnp.asarray(key), ws, wd, near_body, repeat=1)
 
 
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0

@@ -55,6 +55,7 @@ Values and gradients are therefore continuous when the geometry moves; the pair 
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -563,19 +564,134 @@ def _far_block(points, soa, groups, want_source):
 
     Returns ``(S, D)`` of shape ``(B, N)`` (S is None when not wanted).
     """
+    s, d = _far_pairs(points, _flat_soa(soa))
+    if groups > 1:
+        d = _group_sum(d, groups)
+        if want_source:
+            s = _group_sum(s, groups)
+    return (s if want_source else None), d
+
+
+def _flat_soa(soa):
     (l0, l1, l2, lc, m0, m1, m2, mc, n0, n1, n2, nc, mom, floor) = soa
+    return (l0, l1, l2, lc, m0, m1, m2, mc, n0, n1, n2, nc, *mom, floor)
+
+
+def _far_pairs_forward(points, flat):
+    (l0, l1, l2, lc, m0, m1, m2, mc, n0, n1, n2, nc) = flat[:12]
+    mom = flat[12:20]
+    floor = flat[20]
     x0 = points[:, 0:1]
     x1 = points[:, 1:2]
     x2 = points[:, 2:3]
     rl = x0 * l0 + x1 * l1 + x2 * l2 - lc
     rm = x0 * m0 + x1 * m1 + x2 * m2 - mc
     z = x0 * n0 + x1 * n1 + x2 * n2 - nc
-    s, d = _far_from_local(rl, rm, z, mom, floor)
-    if groups > 1:
-        d = _group_sum(d, groups)
-        if want_source:
-            s = _group_sum(s, groups)
-    return (s if want_source else None), d
+    return _far_from_local(rl, rm, z, mom, floor)
+
+
+@jax.custom_vjp
+def _far_pairs(points, flat):
+    """Far form ``(S, D)`` (B, P) of points (B, 3) and panels (flat SoA tuple of (P,) arrays).
+
+    Custom VJP: the hand-derived cotangents of all 21 panel scalars and the points in one
+    recomputation (reverse mode of the generic AD costs ~17x the forward pass here).
+    """
+    return _far_pairs_forward(points, flat)
+
+
+def _far_pairs_fwd(points, flat):
+    return _far_pairs_forward(points, flat), (points, flat)
+
+
+def _far_pairs_bwd(res, cotangents):
+    points, flat = res
+    g_s, g_d = cotangents
+    (l0, l1, l2, lc, m0, m1, m2, mc, n0, n1, n2, nc) = flat[:12]
+    area, q_ll, q_lm, q_mm, o_lll, o_llm, o_lmm, o_mmm = flat[12:20]
+    floor = flat[20]
+    x0 = points[:, 0:1]
+    x1 = points[:, 1:2]
+    x2 = points[:, 2:3]
+    rl = x0 * l0 + x1 * l1 + x2 * l2 - lc
+    rm = x0 * m0 + x1 * m1 + x2 * m2 - mc
+    z = x0 * n0 + x1 * n1 + x2 * n2 - nc
+    raw = rl * rl + rm * rm + z * z
+    clamped = raw < floor
+    inv_r = fast_rsqrt(jnp.maximum(raw, floor))
+    u = inv_r * inv_r
+    trace = q_ll + q_mm
+    q = (q_ll * rl + 2.0 * q_lm * rm) * rl + q_mm * rm * rm
+    cube = (o_lll * rl + 3.0 * o_llm * rm) * rl * rl + (3.0 * o_lmm * rl + o_mmm * rm) * rm * rm
+    v_l = o_lll + o_lmm
+    v_m = o_llm + o_mmm
+    r_dot_v = v_l * rl + v_m * rm
+    # powers r2^(-k/2) times the cotangents
+    p1 = inv_r
+    p3 = u * inv_r
+    p5 = u * p3
+    p7 = u * p5
+    p9 = u * p7
+    gdz = g_d * z
+    # d/d(A, T, q, cube, r.V) of S = A p1 + 1.5 q p5 - 0.5 T p3 + 2.5 C p7 - 1.5 r.V p5 and of
+    # D = z (A p3 + 7.5 q p7 - 1.5 T p5 + 17.5 C p9 - 7.5 r.V p7)
+    g_area = g_s * p1 + gdz * p3
+    g_trace = -0.5 * g_s * p3 - 1.5 * gdz * p5
+    g_q = 1.5 * g_s * p5 + 7.5 * gdz * p7
+    g_cube = 2.5 * g_s * p7 + 17.5 * gdz * p9
+    g_rv = -1.5 * g_s * p5 - 7.5 * gdz * p7
+    bracket_d = area * p3 + 7.5 * q * p7 - 1.5 * trace * p5 + 17.5 * cube * p9 - 7.5 * r_dot_v * p7
+    # d/d(r2): d r2^(-k/2) = -(k/2) r2^(-k/2) u
+    g_r2 = -0.5 * u * (
+        g_s * (area * p1 + 7.5 * q * p5 - 1.5 * trace * p3 + 17.5 * cube * p7
+               - 7.5 * r_dot_v * p5)
+        + gdz * (3.0 * area * p3 + 52.5 * q * p7 - 7.5 * trace * p5 + 157.5 * cube * p9
+                 - 52.5 * r_dot_v * p7)
+    )
+    g_raw = jnp.where(clamped, 0.0, g_r2)
+    g_floor = jnp.where(clamped, g_r2, 0.0)
+    g_rl = (g_q * 2.0 * (q_ll * rl + q_lm * rm)
+            + g_cube * 3.0 * ((o_lll * rl + 2.0 * o_llm * rm) * rl + o_lmm * rm * rm)
+            + g_rv * v_l + g_raw * 2.0 * rl)
+    g_rm = (g_q * 2.0 * (q_lm * rl + q_mm * rm)
+            + g_cube * 3.0 * (o_llm * rl * rl + (2.0 * o_lmm * rl + o_mmm * rm) * rm)
+            + g_rv * v_m + g_raw * 2.0 * rm)
+    g_z = g_d * bracket_d + g_raw * 2.0 * z
+
+    def col(v):
+        return jnp.sum(v, axis=0)
+
+    hi = jax.lax.Precision.HIGHEST
+    # rl = x.l - lc etc.: panel-axis cotangents are (P, B) @ (B, 3) products
+    g_l = jnp.dot(g_rl.T, points, precision=hi)
+    g_m = jnp.dot(g_rm.T, points, precision=hi)
+    g_n = jnp.dot(g_z.T, points, precision=hi)
+    rl2 = rl * rl
+    rm2 = rm * rm
+    rlm = rl * rm
+    g_flat = (
+        g_l[:, 0], g_l[:, 1], g_l[:, 2], -col(g_rl),
+        g_m[:, 0], g_m[:, 1], g_m[:, 2], -col(g_rm),
+        g_n[:, 0], g_n[:, 1], g_n[:, 2], -col(g_z),
+        col(g_area),
+        col(g_q * rl2 + g_trace),
+        col(g_q * 2.0 * rlm),
+        col(g_q * rm2 + g_trace),
+        col(g_cube * rl2 * rl + g_rv * rl),
+        col(g_cube * 3.0 * rl2 * rm + g_rv * rm),
+        col(g_cube * 3.0 * rl * rm2 + g_rv * rl),
+        col(g_cube * rm2 * rm + g_rv * rm),
+        col(g_floor),
+    )
+    axes = jnp.stack([jnp.stack([l0, l1, l2], 1), jnp.stack([m0, m1, m2], 1),
+                      jnp.stack([n0, n1, n2], 1)])  # (3, P, 3)
+    g_points = (jnp.dot(g_rl, axes[0], precision=hi) + jnp.dot(g_rm, axes[1], precision=hi)
+                + jnp.dot(g_z, axes[2], precision=hi))
+    g_flat = tuple(jnp.broadcast_to(g, f.shape) for g, f in zip(g_flat, flat, strict=True))
+    return g_points, g_flat
+
+
+_far_pairs.defvjp(_far_pairs_fwd, _far_pairs_bwd)
 
 
 def _group_sum(values, groups):
@@ -640,6 +756,74 @@ def _far_matrices(points, geom, groups, want_source, batch_size):
     return None, out.reshape(nb * b, n)[:m]
 
 
+def _near_pair_kernel(x, rows, ok, cfg):
+    """``w (exact - far)`` for a chunk of pairs: points ``x (b, 3)``, table rows ``(b, F)``."""
+    near_factor, far_factor, want_source = cfg
+    # split (whose transpose is one concatenate), not F slices
+    cols = jnp.split(rows, len(_NEAR_COLUMNS), axis=1)
+    t = {c: v[:, 0] for c, v in zip(_NEAR_COLUMNS, cols, strict=True)}
+    x0, x1, x2 = (v[:, 0] for v in jnp.split(x, 3, axis=1))
+    xl, yl, zl = _local_coords(x0, x1, x2, t)
+    rl = xl - t["cx"]
+    rm = yl - t["cy"]
+    w = ok * blend_weight((rl * rl + rm * rm + zl * zl) / (t["diam"] * t["diam"]),
+                          near_factor, far_factor)
+
+    def exact_minus_far(xl, yl, zl, rl, rm, w):
+        s_ex, d_ex = _exact_from_table(xl, yl, zl, t)
+        mom = tuple(t[c] for c in _MOMENT_COLUMNS)
+        s_far, d_far = _far_from_local(rl, rm, zl, mom, (0.25 * t["diam"]) ** 2)
+        return w * (s_ex - s_far), w * (d_ex - d_far)
+
+    def skipped(xl, yl, zl, rl, rm, w):
+        return jnp.zeros_like(w), jnp.zeros_like(w)
+
+    # chunks whose pairs all lie beyond far_factor (the list's margin) cost nothing
+    cs, cd = jax.lax.cond(jnp.any(w > 0), exact_minus_far, skipped, xl, yl, zl, rl, rm, w)
+    return (cs, cd) if want_source else (jnp.zeros_like(cd), cd)
+
+
+@partial(jax.custom_vjp, nondiff_argnums=(5,))
+def _near_apply(points, packed, fi, pi, valid, cfg):
+    """Corrections ``(nb, b)`` x 2 for chunked pair lists ``fi, pi, valid (nb, b)``.
+
+    Custom VJP: the backward pass recomputes each chunk, takes its VJP and scatter-adds the
+    per-pair cotangents into carried (M, 3) and (P, F) accumulators in place. Generic AD of
+    a scan over a closed-over table rebuilds a dense zero cotangent of the whole table per
+    chunk, which made the near pass' gradient 18x its forward.
+    """
+    def block(args):
+        f, j, ok = args
+        return _near_pair_kernel(points[f], packed[j], ok, cfg)
+
+    return jax.lax.map(block, (fi, pi, valid))
+
+
+def _near_apply_fwd(points, packed, fi, pi, valid, cfg):
+    return _near_apply(points, packed, fi, pi, valid, cfg), (points, packed, fi, pi, valid)
+
+
+def _near_apply_bwd(cfg, res, cotangents):
+    points, packed, fi, pi, valid = res
+    g_s, g_d = cotangents
+
+    def step(carry, args):
+        acc_x, acc_t = carry
+        f, j, ok, gs, gd = args
+        x = points[f]
+        rows = packed[j]
+        _, vjp = jax.vjp(lambda xx, rr: _near_pair_kernel(xx, rr, ok, cfg), x, rows)
+        gx, grows = vjp((gs, gd))
+        return (acc_x.at[f].add(gx), acc_t.at[j].add(grows)), None
+
+    init = (jnp.zeros_like(points), jnp.zeros_like(packed))
+    (g_points, g_packed), _ = jax.lax.scan(step, init, (fi, pi, valid, g_s, g_d))
+    return g_points, g_packed, None, None, None
+
+
+_near_apply.defvjp(_near_apply_fwd, _near_apply_bwd)
+
+
 def _near_corrections(points, geom, near: NearPairs, want_source, pair_batch):
     """``w (exact - far)`` for each listed pair, in chunks of ``pair_batch`` pairs.
 
@@ -656,41 +840,12 @@ def _near_corrections(points, geom, near: NearPairs, want_source, pair_batch):
         valid = jnp.concatenate([valid, jnp.zeros(pad, valid.dtype)])
     t_all = _panel_table(geom)
     packed = jnp.stack([t_all[c] for c in _NEAR_COLUMNS], axis=1)
-
-    cen = geom.area_centroid
-    diam2 = geom.diameter * geom.diameter
-
-    def exact_minus_far(x, j, w):
-        rows = packed[j]
-        t = {c: rows[:, a] for a, c in enumerate(_NEAR_COLUMNS)}
-        xl, yl, zl = _local_coords(x[:, 0], x[:, 1], x[:, 2], t)
-        s_ex, d_ex = _exact_from_table(xl, yl, zl, t)
-        mom = tuple(t[c] for c in _MOMENT_COLUMNS)
-        s_far, d_far = _far_from_local(xl - t["cx"], yl - t["cy"], zl, mom,
-                                       (0.25 * t["diam"]) ** 2)
-        if want_source:
-            return w * (s_ex - s_far), w * (d_ex - d_far)
-        return w * (d_ex - d_far)
-
-    def skipped(x, j, w):
-        zero = jnp.zeros(w.shape, w.dtype)
-        return (zero, zero) if want_source else zero
-
-    @jax.checkpoint
-    def block(args):
-        f, j, ok = args
-        x = points[f]
-        rel = x - cen[j]
-        w = ok * blend_weight(
-            jnp.sum(rel * rel, axis=-1) / diam2[j], near.near_factor, near.far_factor
-        )
-        # chunks whose pairs all lie beyond far_factor (the list's margin) cost nothing
-        return jax.lax.cond(jnp.any(w > 0), exact_minus_far, skipped, x, j, w)
-
-    out = jax.lax.map(block, (fi.reshape(nb, b), pi.reshape(nb, b), valid.reshape(nb, b)))
+    cfg = (float(near.near_factor), float(near.far_factor), bool(want_source))
+    cs, cd = _near_apply(points, packed, fi.reshape(nb, b), pi.reshape(nb, b),
+                         valid.reshape(nb, b), cfg)
     if want_source:
-        return out[0].reshape(-1)[:k], out[1].reshape(-1)[:k]
-    return None, out.reshape(-1)[:k]
+        return cs.reshape(-1)[:k], cd.reshape(-1)[:k]
+    return None, cd.reshape(-1)[:k]
 
 
 def _exact_matrices(points, geom, groups, want_source, batch_size):
