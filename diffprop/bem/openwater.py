@@ -42,6 +42,7 @@ from diffprop.bem.forces import (
 from diffprop.bem.kinematics import inflow_velocity
 from diffprop.geometry import mesh as mesh_mod
 from diffprop.geometry import wake as wake_mod
+from diffprop.geometry.panels import safe_norm
 from diffprop.geometry.propeller import Propeller
 from diffprop.geometry.radial import has_zero_tip_chord, interpolate_table
 
@@ -89,11 +90,11 @@ def strip_data(blade_nodes) -> StripData:
     """Chord = |LE - TE| of each node row, averaged over a strip; t/c = max |face - back|/c."""
     nc = (blade_nodes.shape[0] - 1) // 2
     le, te = blade_nodes[nc], 0.5 * (blade_nodes[0] + blade_nodes[-1])
-    chord_nodes = jnp.linalg.norm(le - te, axis=-1)
+    chord_nodes = safe_norm(le - te)            # 0 at a zero-chord tip: gradient-safe norm
     face = blade_nodes[: nc + 1]
     back = blade_nodes[::-1][: nc + 1]
-    thick_nodes = jnp.max(jnp.linalg.norm(face - back, axis=-1), axis=0)
-    r_nodes = jnp.linalg.norm(blade_nodes[nc, :, 1:], axis=-1)
+    thick_nodes = jnp.max(safe_norm(face - back), axis=0)
+    r_nodes = safe_norm(blade_nodes[nc, :, 1:])
     mid = lambda a: 0.5 * (a[1:] + a[:-1])
     chord = mid(chord_nodes)
     thick = mid(thick_nodes)
@@ -137,28 +138,42 @@ def _body(mesh, wake_nodes):
         wake_flip=mesh_mod.wake_flip(mesh.rotation))
 
 
-def prepare(propeller: Propeller, options=None) -> OpenWaterModel:
-    """Mesh the propeller and assemble/factorise the J-independent body matrices."""
+def resolve_options(propeller: Propeller, options=None):
+    """Mesh options with the zero-tip-chord choice made from the concrete table."""
     options = options if options is not None else mesh_mod.MeshOptions()
     if options.zero_tip_chord is None:
         options = options.replace(zero_tip_chord=has_zero_tip_chord(propeller.table))
+    return options
+
+
+def build_model(propeller: Propeller, options, near_body: tuple) -> OpenWaterModel:
+    """The J-independent model, traceable (``jax.grad`` through mesh, matrices, strips).
+
+    ``options`` must be resolved (:func:`resolve_options`) and ``near_body`` the body pair
+    lists built from a concrete mesh (:func:`prepare` or ``solver.body_near_pairs``).
+    """
     mesh = mesh_mod.build_mesh(propeller, options)
-    # mesh_mod.check_mesh(mesh, propeller.name)
-    body = _body(mesh, None)
-    near_b = solver.NearLists(solver.body_near_pairs(body), ())
-    matrices = _assemble_body_jit(body, near_b)
+    near = solver.NearLists(near_body, ())
+    matrices = solver.assemble_body(_body(mesh, None), near)
     factors = solver.factorise(matrices.dipole)
     tab = interpolate_table(propeller.table, mesh.node_r_m / mesh.radius_m,
                             hub_radius_ratio=propeller.hub_radius_ratio,
                             zero_tip_chord=options.zero_tip_chord)
     pitch = tab.P_D * propeller.diameter_m
-    return OpenWaterModel(propeller, mesh, matrices, factors, near_b,
+    return OpenWaterModel(propeller, mesh, matrices, factors, near,
                           strip_data(mesh.blade_nodes), pitch, options)
 
 
-@jax.jit
-def _assemble_body_jit(body, near):
-    return solver.assemble_body(body, near)
+def prepare(propeller: Propeller, options=None) -> OpenWaterModel:
+    """Mesh the propeller and assemble/factorise the J-independent body matrices (concrete)."""
+    options = resolve_options(propeller, options)
+    mesh = mesh_mod.build_mesh(propeller, options)
+    mesh_mod.check_mesh(mesh, propeller.name)
+    near_b = solver.body_near_pairs(_body(mesh, None))
+    return _build_model_jit(propeller, options, near_b)
+
+
+_build_model_jit = jax.jit(build_model, static_argnums=(1,))
 
 
 def smooth_max(a, b, width):

@@ -346,7 +346,8 @@ def _pressure_kutta(residual, initial, tolerance, max_iterations):
 
         r0 = jnp.max(jnp.abs(f(x0)))
         x, k, r = jax.lax.while_loop(cond, body_fn, (x0, jnp.asarray(0), r0))
-        return x, (k, r)
+        # auxiliary outputs are floats: custom_root differentiates through them
+        return x, (k.astype(float), r)
 
     def tangent_solve(g, y):
         jac = jax.jacfwd(g)(y)

@@ -1,0 +1,146 @@
+"""Differentiable open-water evaluation of a design vector (issue 5, item 2).
+
+    f = open_water_function(space, 0.833, mesh_options=..., conditions=..., settings=...)
+    out = f(x)                    # dict of KT, KQ, eta, Cp_min_soft (per strip), traced
+    jax.grad(lambda x: f(x)["eta"])(x)
+
+What is differentiated, and how:
+* geometry: ``to_propeller`` -> ``build_mesh`` -> panels, all pure JAX;
+* influence matrices: exact near-field integrals on a pair list fixed at the reference design
+  (built once from the concrete geometry, outside the differentiated path) with a smooth
+  blend to the far-field form, so values and derivatives are continuous as the blade moves;
+  the chunked kernels are checkpointed (``jax.checkpoint``), so reverse mode recomputes
+  them instead of storing per-pair intermediates;
+* the linear solve: ``jax.lax.custom_linear_solve`` with the LU factors -> one transposed
+  (adjoint) solve in reverse mode;
+* the pressure Kutta condition: Newton to 1e-12, differentiated by the implicit function
+  theorem (``jax.lax.custom_root``);
+* the wake alignment (``settings.wake_pitch == "aligned"``): the fixed point p = G(p, x) of
+  the wake pitch is found by iteration (to ``alignment_tolerance``) and differentiated by
+  ``jax.lax.custom_root`` with the exact Jacobian of p - G(p, x) in p (2 (MC + 1) unknowns);
+* the cavitation indicator: the KS soft minimum of Cp per section (a plain min is not
+  differentiable).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from diffprop.bem import openwater as ow
+from diffprop.bem import solver
+from diffprop.bem.cavitation import smooth_minimum
+from diffprop.design.parameterisation import DesignSpace, design_vector, to_propeller
+
+
+def _fixed_point_pitch(model, near_wake, advance_ratio, conditions, settings, initial):
+    """Aligned wake pitch as a differentiable fixed point (custom_root)."""
+    kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
+              max_iterations=settings.kutta_max_iterations, friction=settings.friction)
+
+    def update(p):
+        flow, _ = ow._solve_with_wake(model, ow.wake_nodes_for(model, p), near_wake,
+                                      advance_ratio, conditions, **kw)
+        return ow.aligned_wake_pitch(model, flow, advance_ratio, conditions.shaft_speed_rps,
+                                     settings.wake_pitch_floor)
+
+    def residual(p):
+        return p - update(p)
+
+    tol = 1e-12
+
+    def solve(_, p0):
+        def cond(state):
+            _, k, change = state
+            return (k < 60) & (change > tol)
+
+        def body(state):
+            p, k, _ = state
+            new = update(p)
+            return new, k + 1, jnp.max(jnp.abs(new - p)) / jnp.max(jnp.abs(p))
+
+        p, k, change = jax.lax.while_loop(cond, body, (p0, jnp.asarray(0), jnp.asarray(1.0)))
+        return p, (k.astype(float), change)
+
+    def tangent_solve(g, y):
+        shape = y.shape
+        jac = jax.jacfwd(lambda z: g(z.reshape(shape)).ravel())(jnp.zeros(y.size))
+        return jnp.linalg.solve(jac, y.ravel()).reshape(shape)
+
+    p, (k, change) = jax.lax.custom_root(residual, initial, solve, tangent_solve, has_aux=True)
+    return p, change <= 1e-10
+
+
+def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_options=None,
+                        conditions: ow.OpenWaterConditions | None = None,
+                        settings: ow.SolverSettings | None = None, x_ref=None):
+    """A pure function x -> dict(KT, KQ, eta, KT_inviscid, KQ_inviscid, Cp_min_soft,
+    kutta_converged, wake_converged) at one advance ratio.
+
+    The concrete reference solve at ``x_ref`` (default: the base design) fixes the pair lists
+    and the starting wake pitch. Cp_min_soft is the KS soft minimum per radial strip of
+    Cp = (p - p0) / (0.5 rho n^2 D^2).
+    """
+    conditions = conditions or ow.OpenWaterConditions()
+    settings = settings or ow.SolverSettings()
+    x_ref = design_vector(space) if x_ref is None else jnp.asarray(x_ref, float)
+    prop_ref = to_propeller(space, x_ref)
+    options = ow.resolve_options(prop_ref, mesh_options)
+    model_ref = ow.prepare(prop_ref, options)
+    point_ref = ow.solve_point(model_ref, advance_ratio, conditions, settings)
+    near_body = model_ref.near.body
+    near_wake = ow._wake_near(model_ref, point_ref.wake_nodes)
+    pitch_ref = point_ref.wake_pitch_m
+    j = jnp.asarray(float(advance_ratio))
+    kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
+              max_iterations=settings.kutta_max_iterations, friction=settings.friction)
+
+    def evaluate(x):
+        prop = to_propeller(space, x)
+        model = ow.build_model(prop, options, near_body)
+        if settings.wake_pitch == "aligned":
+            pitch, wake_ok = _fixed_point_pitch(model, near_wake, j, conditions, settings,
+                                                jax.lax.stop_gradient(pitch_ref))
+        else:
+            pitch = ow.undisturbed_wake_pitch(model, j, settings.wake_pitch_floor)
+            wake_ok = jnp.asarray(True)
+        flow, forces = ow._solve_with_wake(model, ow.wake_nodes_for(model, pitch), near_wake,
+                                           j, conditions, **kw)
+        mesh = model.mesh
+        nc, mc = mesh.chordwise_panels, mesh.radial_panels
+        d, n = prop.diameter_m, conditions.shaft_speed_rps
+        cp = flow.pressure[: 2 * nc * mc].reshape(2 * nc, mc) / (
+            0.5 * conditions.density_kg_m3 * n**2 * d**2)
+        return dict(KT=forces.thrust_coefficient, KQ=forces.torque_coefficient,
+                    eta=forces.efficiency, KT_inviscid=forces.thrust_coefficient_inviscid,
+                    KQ_inviscid=forces.torque_coefficient_inviscid,
+                    Cp_min_soft=smooth_minimum(cp, axis=0),
+                    kutta_converged=flow.kutta_converged, wake_converged=wake_ok)
+
+    return evaluate
+
+
+def open_water_sensitivities(space: DesignSpace, x, advance_ratio, *, mesh_options=None,
+                             conditions=None, settings=None) -> dict:
+    """KT, KQ, eta at ``x`` and their gradients w.r.t. every design variable (reverse mode:
+    one adjoint pass per output)."""
+    x = jnp.asarray(x, float)
+    f = open_water_function(space, advance_ratio, mesh_options=mesh_options,
+                            conditions=conditions, settings=settings, x_ref=x)
+
+    def scalars(x):
+        out = f(x)
+        return jnp.stack([out["KT"], out["KQ"], out["eta"]]), out
+
+    jac, out = jax.jacrev(scalars, has_aux=True)(x)
+    jac = np.asarray(jac)
+    return {
+        "KT": float(out["KT"]), "KQ": float(out["KQ"]), "eta": float(out["eta"]),
+        "dKT": jac[0], "dKQ": jac[1], "deta": jac[2],
+        "kutta_converged": bool(out["kutta_converged"]),
+        "wake_converged": bool(out["wake_converged"]),
+    }
+
+
+__all__ = ["open_water_function", "open_water_sensitivities", "solver"]
