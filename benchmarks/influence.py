@@ -75,6 +75,49 @@ def synthetic_propeller(nc=40, mc=40, nhx=16, nht=72, nw=160, blades=3):
     return key, copies, wakes
 
 
+ACCURACY_SHAPES = {
+    "square": [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]],
+    "sheared aspect 8": [[0, 0, 0], [1, 0, 0], [4, 0.3, 0], [3, 0.3, 0]],
+    "trapezoid": [[0, 0, 0], [1, 0, 0], [0.7, 0.4, 0], [0.2, 0.4, 0]],
+    "triangle (c2 = c3)": [[0, 0, 0], [1, 0, 0], [0.3, 1, 0], [0.3, 1, 0]],
+    "twisted (non-planar)": [[0, 0, 0], [1, 0, 0.1], [1, 1, 0], [0, 1, 0.1]],
+}
+
+
+def accuracy_table(rhos=(1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 6.0), directions=200):
+    """Max errors of the far form and of the blended assembly value against Gauss-Legendre
+    quadrature (8x8 cells x 12^2 points) on spheres of radius rho diameters about the area
+    centroid: S relative, D relative to A/R^2."""
+    from diffprop.bem.influence_quadrature import quadrature_influence
+
+    rng = np.random.default_rng(1)
+    dirs = rng.normal(size=(directions, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    far = jax.jit(inf.far_influence)
+    blended = jax.jit(inf.blended_influence)
+    rows = []
+    for name, c in ACCURACY_SHAPES.items():
+        c = np.asarray(c, float)
+        g = inf.panel_geometry(c)
+        dm, area = float(g.diameter), float(g.area)
+        for rho in rhos:
+            pts = np.asarray(g.area_centroid) + dirs * rho * dm
+            qs, qd = quadrature_influence(pts, c, subdivisions=8, order=12)
+            scale_d = area / (rho * dm) ** 2
+            fs, fd = far(pts, g)
+            bs, bd = blended(pts, g)
+            rows.append({"shape": name, "rho": rho,
+                         "far_S": float(np.max(np.abs(fs - qs) / qs)),
+                         "far_D": float(np.max(np.abs(fd - qd)) / scale_d),
+                         "assembly_S": float(np.max(np.abs(bs - qs) / qs)),
+                         "assembly_D": float(np.max(np.abs(bd - qd)) / scale_d)})
+    print(f"{'shape':22s} {'rho':>4s} {'far S':>9s} {'far D':>9s} {'asm S':>9s} {'asm D':>9s}")
+    for r in rows:
+        print(f"{r['shape']:22s} {r['rho']:4.1f} {r['far_S']:9.1e} {r['far_D']:9.1e} "
+              f"{r['assembly_S']:9.1e} {r['assembly_D']:9.1e}")
+    return rows
+
+
 def _time(fn, *args, repeat=3):
     """(compile seconds, best wall seconds, CPU seconds of that run, output)."""
     t0 = time.perf_counter()
@@ -99,7 +142,15 @@ def main(argv=None):
     ap.add_argument("--grad", action="store_true",
                     help="also time a reverse-mode gradient of the body matrices w.r.t. the "
                          "key-blade corners and report the peak resident memory")
+    ap.add_argument("--accuracy", action="store_true",
+                    help="only print the far-field / blended accuracy table vs quadrature")
     args = ap.parse_args(argv)
+    if args.accuracy:
+        rows = accuracy_table()
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump({"accuracy": rows}, fh, indent=2)
+        return 0
     f = 2 if args.quick else 1
     key, copies, wakes = synthetic_propeller(40 // f, 40 // f, 16 // f, 72 // f, 160 // f)
     x = np.asarray(inf.panel_geometry(key).centre)
