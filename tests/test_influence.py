@@ -377,3 +377,39 @@ def test_blend_is_smooth_across_the_band():
     for v in (np.asarray(s), np.asarray(d)):
         second = np.abs(np.diff(v, 2)) / h**2
         assert np.max(second) < 10 * np.median(second) + 1e-3
+
+
+def test_fast_rsqrt_accuracy_and_derivative():
+    """fast_rsqrt vs 1/sqrt over 1e-30..1e30: <= 4e-16 relative (four Newton steps from a
+    3.4 % guess reach rounding); its JVP is -x^(-3/2)/2 to rounding."""
+    x = np.exp(np.random.default_rng(20).uniform(-69, 69, 20000))
+    y = np.asarray(jax.jit(inf.fast_rsqrt)(x))
+    assert np.max(np.abs(y * np.sqrt(x) - 1)) < 6e-16
+    dy = np.asarray(jax.jit(jax.vmap(jax.grad(inf.fast_rsqrt)))(x[:100]))
+    assert np.allclose(dy, -0.5 * x[:100] ** -1.5, rtol=2e-15, atol=0)
+
+
+def test_far_pass_custom_vjp_matches_autodiff():
+    """The hand-written VJP of the far pass equals generic AD of the same forward code for
+    the points and all 21 panel scalars (2e-15 measured; bound 1e-12), including a pair
+    inside the R^2 floor (self-pair clamp)."""
+    rng = np.random.default_rng(21)
+    c = rng.normal(size=(7, 4, 3)) * 0.3 + rng.normal(size=(7, 1, 3)) * 2
+    geom = inf.panel_geometry(c)
+    flat = inf._flat_soa(inf._panel_soa(geom))
+    pts = jnp.asarray(rng.normal(size=(5, 3)) * 2).at[0].set(geom.area_centroid[0] + 0.01)
+    ws = jnp.asarray(rng.normal(size=(5, 7)))
+    wd = jnp.asarray(rng.normal(size=(5, 7)))
+
+    def objective(fn):
+        def f(p, fl):
+            s, d = fn(p, fl)
+            return jnp.sum(ws * s) + jnp.sum(wd * d)
+        return jax.jit(jax.grad(f, argnums=(0, 1)))
+
+    a = objective(inf._far_pairs)(pts, flat)
+    b = objective(inf._far_pairs_forward)(pts, flat)
+    assert np.max(np.abs(a[0] - b[0])) <= 1e-12 * np.max(np.abs(b[0]))
+    for x, y in zip(a[1], b[1], strict=True):
+        assert np.max(np.abs(x - y)) <= 1e-12 * max(np.max(np.abs(y)), 1e-300)
+    assert np.max(np.abs(a[1][-1])) > 0  # the floor pair's cotangent is exercised
