@@ -68,12 +68,12 @@ def _test_points(c, seed):
 
 @pytest.mark.parametrize("name", list(SHAPES))
 def test_exact_matches_quadrature(name):
-    """Closed forms vs 24x24 cells x 12x12 Gauss points at >= 0.25 diameters: the quadrature
+    """Closed forms vs 12x12 cells x 12x12 Gauss points at >= 0.25 diameters: the quadrature
     converges to ~1e-13 there, so 1e-11 relative (to max |S|, max |D| over the points)
     tests the formulas, not the reference."""
     c = _rotated(SHAPES[name], 3)
     pts = _test_points(c, 4)
-    qs, qd = quadrature_influence(pts, c, subdivisions=24, order=12)
+    qs, qd = quadrature_influence(pts, c, subdivisions=12, order=12)
     es, ed = exact_jit(pts, c)
     assert np.max(np.abs(es - qs)) < 1e-11 * np.max(np.abs(qs))
     assert np.max(np.abs(ed - qd)) < 1e-11 * np.max(np.abs(qd))
