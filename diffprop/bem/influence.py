@@ -32,20 +32,21 @@ edge k from corner k to k+1 with length ``d_k``:
   (Newman 1986 eq. 2.8 form). At the panel centroid it is the finite closed-form self term
   (square of side a: ``4 a ln(1 + sqrt 2)``).
 
-Far field (point source and point doublet with second-moment corrections), about the area
-centroid ``c_A`` with ``r = x - c_A``, ``R = |r|``, in-plane second moments
-``Q = int s s^T dS`` (``s`` the in-plane offset from ``c_A``), ``q = r.Q.r``, ``T = tr Q``:
+Far field (point source and point doublet with second- and third-moment corrections),
+about the area centroid ``c_A`` with ``r = x - c_A``, ``R = |r|``, ``u = 1/R^2``, in-plane
+moments ``Q = int s s^T dS``, ``O = int s s s dS`` (``s`` the in-plane offset from ``c_A``),
+``q = r.Q.r``, ``T = tr Q``, ``C = int (r.s)^3 dS``, ``V = int |s|^2 s dS``:
 
-* ``S ~ A/R + (3 q - R^2 T)/(2 R^5)``  (Taylor expansion of 1/|r - s|; first moment is 0),
-* ``D ~ A z/R^3 + 3 z (5 q - R^2 T)/(2 R^7)``  (``D = -n.grad_x S``; ``z = n.r``).
+* ``S ~ R^-1 [A + u (3 q u - T)/2 + u^2 (5 C u - 3 r.V)/2]`` (Taylor series of 1/|r - s|),
+* ``D ~ z u R^-1 [A + 3 u (5 q u - T)/2 + 5 u^2 (7 C u - 3 r.V)/2]`` (``D = -n.grad_x S``).
 
-The neglected octupole term is O((d/R)^3) relative (O((d/R)^4) for a parallelogram, whose
-third moments vanish); measured errors against Gauss-Legendre quadrature are in
-docs/influence.md and tests/test_influence.py.
+The neglected term is O((d/R)^4) relative for every shape. Measured against Gauss-Legendre
+quadrature (docs/influence.md): beyond ``FAR_FACTOR`` = 3.5 diameters at most 3.5e-5 in S
+(relative) and 1.2e-4 A/R^2 in D; the exact forms agree with quadrature to 1e-13.
 
 Assembly: the far form is computed for every pair (cheap, fused, chunked over field points
-with ``lax.map`` under ``jax.checkpoint``); the exact form only for a padded static list of
-near pairs built outside jit by :func:`find_near_pairs`; their correction
+with ``lax.map`` under ``jax.checkpoint``, custom VJP); the exact form only for a padded
+static list of near pairs built outside jit by :func:`find_near_pairs`; their correction
 ``w (exact - far)`` is scatter-added, with ``w`` a C2 smooth weight of ``rho^2`` where
 ``rho = R / diameter``: ``w = 1`` for ``rho <= near_factor``, ``0`` for ``rho >= far_factor``.
 Values and gradients are therefore continuous when the geometry moves; the pair list covers
