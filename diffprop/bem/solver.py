@@ -21,7 +21,8 @@ J: phi = A^-1 b + (A^-1 W) Delta phi, i.e. the solution is affine in the MC trai
 jumps (a Woodbury-type low-rank update). The Kutta condition then is an MC x MC problem:
 
 * linear (Morino) Kutta:  Delta phi = phi_back - phi_face      (a linear MC x MC solve);
-* pressure Kutta: p_back = p_face on the trailing-edge panels of every strip, solved by
+* pressure Kutta: p_back = p_face on the trailing-edge panels of every strip (at a closed
+  propeller tip the last strip follows the elliptic tip loading instead), solved by
   Newton's method with the exact Jacobian (jax.jacfwd), from the Morino solution; the
   iteration reports whether it converged. Under differentiation it is treated by the
   implicit function theorem (``jax.lax.custom_root``), not by unrolling.
@@ -62,6 +63,8 @@ class BemBody:
     patch_flips per patch: reverse the corner order so normals point into the fluid
                 (``diffprop.geometry.mesh.blade_flip`` / ``hub_flip``); default all False
     wake_flip   the same for the wake grid (normals toward the back side)
+    tip_closure pressure Kutta: the last strip (a closed tip) takes the elliptic tip loading
+                from its neighbour instead of equal pressure (see ``solve_flow``)
     """
 
     patches: tuple
@@ -69,6 +72,7 @@ class BemBody:
     blades: int = static_field(default=1)
     patch_flips: tuple = static_field(default=())
     wake_flip: bool = static_field(default=False)
+    tip_closure: bool = static_field(default=False)
 
     def flip_of(self, k: int) -> bool:
         return bool(self.patch_flips[k]) if self.patch_flips else False
@@ -309,10 +313,27 @@ def solve_flow(
     jump_linear = jnp.linalg.solve(jnp.eye(mc) - k_m, k_phi_b)
     scale = 0.5 * density * jnp.sum(inflow[back] ** 2, -1)
 
+    # Tip closure (``body.tip_closure``): at a closed (zero-chord or knife-edge) tip the last
+    # strip's trailing-edge panels are degenerate and their pressure jump hardly depends on the
+    # strip's own Delta phi, so equal pressure there is ill-posed (Newton stalls). That strip's
+    # jump instead follows the elliptic tip loading Gamma ~ sqrt(s_tip - s) from its
+    # neighbour (s the arc length along the trailing edge).
+    if body.tip_closure:
+        te = body.patches[0][0]
+        seg = jnp.sqrt(jnp.sum((te[1:] - te[:-1]) ** 2, axis=-1))
+        s_nodes = jnp.concatenate([jnp.zeros(1), jnp.cumsum(seg)])
+        s_mid = 0.5 * (s_nodes[1:] + s_nodes[:-1])
+        ratio = jnp.sqrt((s_nodes[-1] - s_mid[-1]) / (s_nodes[-1] - s_mid[-2]))
+    tip = jnp.arange(mc) == mc - 1
+
     def residual(jump):
         phi = phi_b + influence_w @ jump
         _, p = _surface_flow(body, panels, phi, inflow, density)
-        return (p[back] - p[face]) / scale
+        pressure_jump = (p[back] - p[face]) / scale
+        if not body.tip_closure:
+            return pressure_jump
+        closure = (jump[-1] - ratio * jump[-2]) / (jnp.max(jnp.abs(jump)) + 1e-30)
+        return jnp.where(tip, closure, pressure_jump)
 
     if kutta == "linear":
         jump = jump_linear
@@ -341,8 +362,14 @@ def _pressure_kutta(residual, initial, tolerance, max_iterations):
             x, k, _ = state
             fx = f(x)
             jac = jax.jacfwd(f)(x)
-            x_new = x - jnp.linalg.solve(jac, fx)
-            return x_new, k + 1, jnp.max(jnp.abs(f(x_new)))
+            step = jnp.linalg.solve(jac, fx)
+            # damped Newton: of the step lengths 1, 1/2, ..., 1/128 take the one with the
+            # smallest residual (light loading can make the full step overshoot)
+            alphas = 0.5 ** jnp.arange(8.0)
+            trials = x[None, :] - alphas[:, None] * step[None, :]
+            norms = jax.vmap(lambda t: jnp.max(jnp.abs(f(t))))(trials)
+            best = jnp.argmin(norms)
+            return trials[best], k + 1, norms[best]
 
         r0 = jnp.max(jnp.abs(f(x0)))
         x, k, r = jax.lax.while_loop(cond, body_fn, (x0, jnp.asarray(0), r0))

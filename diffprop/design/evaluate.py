@@ -24,6 +24,8 @@ What is differentiated, and how:
 
 from __future__ import annotations
 
+from functools import partial
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -93,32 +95,40 @@ def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_option
     near_wake = ow._wake_near(model_ref, point_ref.wake_nodes)
     pitch_ref = point_ref.wake_pitch_m
     j = jnp.asarray(float(advance_ratio))
-    kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
-              max_iterations=settings.kutta_max_iterations, friction=settings.friction)
+    pitch_ref = jax.lax.stop_gradient(pitch_ref)
 
     def evaluate(x):
-        prop = to_propeller(space, x)
-        model = ow.build_model(prop, options, near_body)
-        if settings.wake_pitch == "aligned":
-            pitch, wake_ok = _fixed_point_pitch(model, near_wake, j, conditions, settings,
-                                                jax.lax.stop_gradient(pitch_ref))
-        else:
-            pitch = ow.undisturbed_wake_pitch(model, j, settings.wake_pitch_floor)
-            wake_ok = jnp.asarray(True)
-        flow, forces = ow._solve_with_wake(model, ow.wake_nodes_for(model, pitch), near_wake,
-                                           j, conditions, **kw)
-        mesh = model.mesh
-        nc, mc = mesh.chordwise_panels, mesh.radial_panels
-        d, n = prop.diameter_m, conditions.shaft_speed_rps
-        cp = flow.pressure[: 2 * nc * mc].reshape(2 * nc, mc) / (
-            0.5 * conditions.density_kg_m3 * n**2 * d**2)
-        return dict(KT=forces.thrust_coefficient, KQ=forces.torque_coefficient,
-                    eta=forces.efficiency, KT_inviscid=forces.thrust_coefficient_inviscid,
-                    KQ_inviscid=forces.torque_coefficient_inviscid,
-                    Cp_min_soft=smooth_minimum(cp, axis=0),
-                    kutta_converged=flow.kutta_converged, wake_converged=wake_ok)
+        return _evaluate(space, jnp.asarray(x, float), near_body, near_wake, pitch_ref, j,
+                         conditions, settings=settings, options=options)
 
     return evaluate
+
+
+@partial(jax.jit, static_argnames=("settings", "options"))
+def _evaluate(space, x, near_body, near_wake, pitch_ref, j, conditions, *, settings, options):
+    """The traced evaluation; pair lists are arguments (not constants) so XLA does not fold
+    the index arrays into the program."""
+    kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
+              max_iterations=settings.kutta_max_iterations, friction=settings.friction)
+    prop = to_propeller(space, x)
+    model = ow.build_model(prop, options, near_body)
+    if settings.wake_pitch == "aligned":
+        pitch, wake_ok = _fixed_point_pitch(model, near_wake, j, conditions, settings, pitch_ref)
+    else:
+        pitch = ow.undisturbed_wake_pitch(model, j, settings.wake_pitch_floor)
+        wake_ok = jnp.asarray(True)
+    flow, forces = ow._solve_with_wake(model, ow.wake_nodes_for(model, pitch), near_wake,
+                                       j, conditions, **kw)
+    mesh = model.mesh
+    nc, mc = mesh.chordwise_panels, mesh.radial_panels
+    d, n = prop.diameter_m, conditions.shaft_speed_rps
+    cp = flow.pressure[: 2 * nc * mc].reshape(2 * nc, mc) / (
+        0.5 * conditions.density_kg_m3 * n**2 * d**2)
+    return dict(KT=forces.thrust_coefficient, KQ=forces.torque_coefficient,
+                eta=forces.efficiency, KT_inviscid=forces.thrust_coefficient_inviscid,
+                KQ_inviscid=forces.torque_coefficient_inviscid,
+                Cp_min_soft=smooth_minimum(cp, axis=0),
+                kutta_converged=flow.kutta_converged, wake_converged=wake_ok)
 
 
 def open_water_sensitivities(space: DesignSpace, x, advance_ratio, *, mesh_options=None,

@@ -1,0 +1,137 @@
+"""Open-water panel solution of DTMB 4119 (measured data: Jessup 1989 via OpenProp)."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import diffprop  # noqa: F401
+from diffprop.bem import openwater as ow
+from diffprop.geometry.mesh import MeshOptions
+from diffprop.io.case import load_case
+from diffprop.io.openwater_case import load_openwater_case
+from diffprop.io.propeller import load_propeller
+from diffprop.io.tables import read_table
+
+COARSE = MeshOptions(chordwise_panels=10, radial_panels=8, wake_panels=16,
+                     hub_upstream_panels=4, hub_downstream_panels=4,
+                     hub_circumferential_panels=4)
+
+
+@pytest.fixture(scope="module")
+def dtmb():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        case = load_case("dtmb4119")
+        return load_propeller(case), load_openwater_case(case)
+
+
+@pytest.fixture(scope="module")
+def coarse_model(dtmb):
+    return ow.prepare(dtmb[0], COARSE)
+
+
+@pytest.mark.parametrize("j", [0.02, 1.4])
+def test_extreme_advance_ratios_are_finite_with_flags(dtmb, coarse_model, j):
+    """J near 0 (bollard) and J past zero thrust (KT < 0) return finite numbers and flags
+    (issue 4); the wake-pitch floor keeps the sheet from collapsing at J -> 0."""
+    _, owc = dtmb
+    p = ow.solve_point(coarse_model, j, owc.conditions, owc.settings)
+    f = p.forces
+    for v in (f.thrust_coefficient, f.torque_coefficient, f.thrust_coefficient_inviscid):
+        assert np.isfinite(float(v))
+    assert isinstance(bool(p.flow.kutta_converged), bool)
+    assert isinstance(bool(p.wake_converged), bool)
+    if j > 1.3:
+        assert float(f.thrust_coefficient) < 0.0
+    else:
+        assert float(f.thrust_coefficient) > 0.3
+    assert float(np.min(p.wake_pitch_m)) > 0.3 * float(dtmb[0].diameter_m)
+
+
+def test_pressure_kutta_removes_the_trailing_edge_jump(dtmb, coarse_model):
+    """The linear Morino condition leaves a pressure jump at the trailing edge (bem-pitfalls);
+    the Newton pressure-Kutta iteration drives it below 1e-10 of the local dynamic pressure."""
+    _, owc = dtmb
+    lin = ow.solve_point(coarse_model, 0.833, owc.conditions,
+                         ow.SolverSettings(kutta="linear", wake_pitch="undisturbed"))
+    prs = ow.solve_point(coarse_model, 0.833, owc.conditions,
+                         ow.SolverSettings(kutta="pressure", wake_pitch="undisturbed"))
+    assert float(lin.flow.kutta_residual) > 1e-3
+    assert float(prs.flow.kutta_residual) < 1e-10
+    assert bool(prs.flow.kutta_converged)
+
+
+def test_left_handed_mirror_has_the_same_coefficients(dtmb):
+    """A left-handed propeller is the mirror image: KT and KQ must be identical (a sign error
+    in the rotation, normals or torque would change them)."""
+    import dataclasses
+
+    prop, owc = dtmb
+    st = ow.SolverSettings(wake_pitch="undisturbed")
+    rh = ow.solve_point(ow.prepare(prop, COARSE), 0.7, owc.conditions, st).forces
+    lh_prop = dataclasses.replace(prop, rotation=-1)
+    lh = ow.solve_point(ow.prepare(lh_prop, COARSE), 0.7, owc.conditions, st).forces
+    np.testing.assert_allclose(float(lh.thrust_coefficient), float(rh.thrust_coefficient),
+                               rtol=1e-9)
+    np.testing.assert_allclose(float(lh.torque_coefficient), float(rh.torque_coefficient),
+                               rtol=1e-9)
+    assert float(rh.torque_coefficient) > 0 and float(rh.thrust_coefficient) > 0
+
+
+@pytest.fixture(scope="module")
+def design_point(dtmb):
+    prop, owc = dtmb
+    model = ow.prepare(prop, MeshOptions())
+    return model, ow.solve_point(model, 0.833, owc.conditions, owc.settings)
+
+
+def test_dtmb4119_design_point_against_experiment(design_point):
+    """DTMB 4119 at J = 0.833, default mesh, pressure Kutta, aligned wake, strip friction at
+    Re(0.7R) = 1e6. Measured: KT = 0.150 (OpenProp set, rounded to 0.005) or 0.146 (Jessup),
+    10 KQ = 0.280. Tolerances are what this solver achieves and are wider than the issue's
+    targets (3 % KT, 4 % KQ, 3 % eta), which are NOT met: KT comes out about 6 % below 0.150
+    (3.5 % below 0.146), see docs/bem.md. The test guards against regressions of that state."""
+    _, p = design_point
+    f = p.forces
+    kt, kq, eta = float(f.thrust_coefficient), float(f.torque_coefficient), float(f.efficiency)
+    assert abs(kt / 0.146 - 1) < 0.05, kt
+    assert abs(10 * kq / 0.280 - 1) < 0.04, kq
+    assert abs(eta / 0.71 - 1) < 0.10, eta
+    assert bool(p.flow.kutta_converged) and bool(p.wake_converged)
+
+
+def test_dtmb4119_circulation_against_experiment(design_point, dtmb):
+    """Radial circulation G = Gamma / (2 pi R V_A) at J = 0.833 against Jessup's LDV values,
+    within 10 % of the measured peak (0.0337) over 0.3 <= r/R <= 0.88 (issue 4). The measured
+    point at r/R = 0.90 lies above its neighbour at 0.876 (non-monotone in the source); there
+    we are 12 % of the peak below it and allow 15 %. Measured 2026-12: max 7 % over 0.3..0.88."""
+    model, p = design_point
+    from diffprop.io.case import load_case
+
+    path = load_case("dtmb4119").resolve("dtmb4119_circulation.csv")
+    cols, _ = read_table(path, required=("r_R", "G"))
+    r = np.asarray(p.strip_radius_m) / float(model.mesh.radius_m)
+    g = np.asarray(p.circulation)
+    sel = (cols["r_R"] >= 0.3) & (cols["r_R"] <= 0.9)
+    ours = np.interp(cols["r_R"][sel], r, g)
+    err = np.abs(ours - cols["G"][sel]) / cols["G"].max()
+    inner = cols["r_R"][sel] < 0.89
+    assert err[inner].max() < 0.10, err
+    assert err.max() < 0.15, err
+
+
+@pytest.mark.slow
+def test_dtmb4119_open_water_curve(dtmb):
+    """The whole measured curve 0.5 <= J <= 0.9 at the default mesh. Achieved accuracy (see
+    docs/bem.md): KT within 11 % and 10KQ within 15 % (worst at J = 0.5); the issue's 4 %
+    target is not met."""
+    prop, owc = dtmb
+    path = load_case("dtmb4119").resolve("dtmb4119_openwater.csv")
+    cols, _ = read_table(path, required=("J", "KT", "10KQ"))
+    js = [0.5, 0.7, 0.833, 0.9]
+    curve = ow.open_water(prop, js, conditions=owc.conditions, settings=owc.settings)
+    for j, kt, kq in zip(js, curve.thrust_coefficient, curve.torque_coefficient, strict=True):
+        k = int(np.argmin(np.abs(cols["J"] - j)))
+        assert abs(kt - cols["KT"][k]) < max(0.11 * cols["KT"][k], 0.005)
+        assert abs(10 * kq - cols["10KQ"][k]) < max(0.15 * cols["10KQ"][k], 0.005)

@@ -1,0 +1,75 @@
+"""Design gradients through the whole BEM: reverse-mode AD against central differences.
+
+Step choice: h = 1e-5 times each variable family's bound width along a unit random direction
+in the scaled space (x = lo + (hi - lo) u); the truncation error of the central difference is
+O(h^2 f''') ~ 1e-10 and the round-off O(eps f / h) ~ 1e-11 relative, both far below the
+solver's own tolerances (pressure Kutta to 1e-12), so the difference is accurate to ~1e-7.
+The checks use a coarse mesh (10 x 8 per blade) to stay inside the CI budget; a per-variable
+check on the default mesh is ``benchmarks/gradients.py``.
+"""
+
+import warnings
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import diffprop  # noqa: F401
+from diffprop.bem import openwater as ow
+from diffprop.design import bounds, make_design_space
+from diffprop.design.evaluate import open_water_function
+from diffprop.geometry.mesh import MeshOptions
+from diffprop.io.case import load_case
+from diffprop.io.propeller import load_propeller
+
+MESH = MeshOptions(chordwise_panels=10, radial_panels=8, wake_panels=16,
+                   hub_upstream_panels=4, hub_downstream_panels=4, hub_circumferential_panels=4)
+
+
+def _space():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        prop = load_propeller(load_case("dtmb4119"))
+    return make_design_space(prop, ("pitch", "skew", "chord", "camber"), control_points=3)
+
+
+def _directional_check(settings, j, seed, rtol):
+    space = _space()
+    lo, hi = bounds(space)
+    rng = np.random.default_rng(seed)
+    x = jnp.asarray(lo + (hi - lo) * rng.uniform(0.3, 0.7, lo.size))   # random admissible
+    f = open_water_function(space, j, mesh_options=MESH, settings=settings, x_ref=x,
+                            conditions=ow.OpenWaterConditions(reynolds_07R=1e6))
+    v = rng.normal(size=lo.size) * (hi - lo)
+    v = jnp.asarray(v / np.linalg.norm(v))
+
+    def eta(x):
+        return f(x)["eta"]
+
+    grad = jax.grad(eta)(x)
+    assert np.all(np.isfinite(np.asarray(grad)))
+    h = 1e-5
+    fd = (eta(x + h * v) - eta(x - h * v)) / (2 * h)
+    ad = jnp.dot(grad, v)
+    assert abs(float(ad) / float(fd) - 1.0) < rtol, (float(ad), float(fd))
+    return f, x, grad
+
+
+def test_gradient_pressure_kutta_random_design():
+    """Pressure Kutta (Newton, implicit function theorem), undisturbed wake pitch, off-design
+    J = 0.7 at a random admissible design: d eta along a random direction, AD vs central FD,
+    within 1e-5 relative (measured ~1e-7)."""
+    _directional_check(ow.SolverSettings(kutta="pressure", wake_pitch="undisturbed"), 0.7,
+                       seed=7, rtol=1e-5)
+
+
+@pytest.mark.slow
+def test_gradient_aligned_wake_and_forward_mode():
+    """Wake-aligned fixed point (custom_root) at the design J = 0.833: AD vs FD within 1e-5,
+    and forward mode (jvp) equals reverse mode (grad . v) to 1e-9."""
+    f, x, grad = _directional_check(ow.SolverSettings(kutta="pressure", wake_pitch="aligned"),
+                                    0.833, seed=11, rtol=1e-5)
+    v = jnp.ones_like(x) / np.sqrt(x.size)
+    _, tangent = jax.jvp(lambda x: f(x)["eta"], (x,), (v,))
+    np.testing.assert_allclose(float(tangent), float(jnp.dot(grad, v)), rtol=1e-9)
