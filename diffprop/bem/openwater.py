@@ -146,14 +146,14 @@ def resolve_options(propeller: Propeller, options=None):
     return options
 
 
-def build_model(propeller: Propeller, options, near_body: tuple) -> OpenWaterModel:
+def build_model(propeller: Propeller, options, near_body) -> OpenWaterModel:
     """The J-independent model, traceable (``jax.grad`` through mesh, matrices, strips).
 
     ``options`` must be resolved (:func:`resolve_options`) and ``near_body`` the body pair
     lists built from a concrete mesh (:func:`prepare` or ``solver.body_near_pairs``).
     """
     mesh = mesh_mod.build_mesh(propeller, options)
-    near = solver.NearLists(near_body, ())
+    near = solver.NearLists(near_body, None)
     matrices = solver.assemble_body(_body(mesh, None), near)
     factors = solver.factorise(matrices.dipole)
     tab = interpolate_table(propeller.table, mesh.node_r_m / mesh.radius_m,
@@ -334,17 +334,16 @@ _WAKE_LIST_SIZES: dict = {}
 
 
 def _wake_near(model, wake_nodes):
-    """Wake pair lists padded to a size kept per mesh shape (one compiled program per mesh)."""
+    """Wake pair list padded to a size kept per mesh shape (one compiled program per mesh)."""
     body = _body(model.mesh, wake_nodes)
     key = (wake_nodes.shape, model.mesh.blade_nodes.shape, model.mesh.hub_nodes.shape)
-    sizes = _WAKE_LIST_SIZES.get(key)
+    size = _WAKE_LIST_SIZES.get(key)
     try:
-        pairs = solver.wake_near_pairs(body, sizes)
+        pairs = solver.wake_near_pairs(body, size)
     except ValueError:          # more pairs than the kept size: grow it (one recompile)
-        pairs = solver.wake_near_pairs(body, None)
-        sizes = None
-    if sizes is None:
-        _WAKE_LIST_SIZES[key] = solver.pair_list_sizes(pairs)
+        pairs, size = solver.wake_near_pairs(body, None), None
+    if size is None:
+        _WAKE_LIST_SIZES[key] = solver.pair_list_size(pairs)
         pairs = solver.wake_near_pairs(body, _WAKE_LIST_SIZES[key])
     return pairs
 

@@ -140,8 +140,8 @@ def _copies(corners, blades: int):
 # ----------------------------------------------------------------------------------------
 @pytree_dataclass
 class NearLists:
-    body: tuple        # one influence.NearPairs per blade copy (or None)
-    wake: tuple        # one per copy for the wake panels (or None)
+    body: object       # influence.NearPairs over all blade copies
+    wake: object       # influence.NearPairs over all wake copies (None if non-lifting)
 
 
 def _stable(near):
@@ -150,34 +150,33 @@ def _stable(near):
     return dataclasses.replace(near, count=0)
 
 
-def _pairs(field_points, corners, blades: int, sizes):
-    copies = _copies(corners, blades)
-    out = []
-    for k in range(blades):
-        size = None if sizes is None else sizes[k]
-        out.append(_stable(influence.find_near_pairs(field_points, copies[k], size=size)))
-    return tuple(out)
+def _grouped_wake(body: BemBody):
+    """Wake corners of all copies grouped as (Z, NW, MC, 4, 3): the influence routine sums
+    the leading axes, giving the per-strip matrix (N, MC) directly."""
+    nw, mc = body.wake_nodes.shape[0] - 1, body.wake_nodes.shape[1] - 1
+    return _copies(wake_panel_corners(body), body.blades).reshape(body.blades, nw, mc, 4, 3)
 
 
-def body_near_pairs(body: BemBody, sizes=None) -> tuple:
-    """Pair lists (one per blade copy) for the exact near-field body integrals.
+def body_near_pairs(body: BemBody, size=None):
+    """Pair list for the exact near-field body integrals (all blade copies grouped).
 
-    ``sizes``: optional padded length per copy (to reuse a compiled program)."""
+    ``size``: optional padded length (to reuse a compiled program)."""
     panels = body_panels(body)
-    return _pairs(panels.centroids, panels.corners, body.blades, sizes)
+    return _stable(influence.find_near_pairs(panels.centroids,
+                                             _copies(panels.corners, body.blades), size=size))
 
 
-def wake_near_pairs(body: BemBody, sizes=None) -> tuple:
-    """Pair lists (one per blade copy) for the exact near-field wake integrals."""
+def wake_near_pairs(body: BemBody, size=None):
+    """Pair list for the exact near-field wake integrals (all copies grouped), or None."""
     if not body.lifting:
-        return ()
+        return None
     panels = body_panels(body)
-    return _pairs(panels.centroids, wake_panel_corners(body), body.blades, sizes)
+    return _stable(influence.find_near_pairs(panels.centroids, _grouped_wake(body), size=size))
 
 
-def pair_list_sizes(pairs: tuple, growth: float = 1.25) -> tuple:
-    """Padded sizes with head room, for lists that will be rebuilt as the geometry moves."""
-    return tuple(int(256 * np.ceil(growth * p.valid.shape[0] / 256)) for p in pairs)
+def pair_list_size(pairs, growth: float = 1.25) -> int:
+    """Padded size with head room, for lists that will be rebuilt as the geometry moves."""
+    return int(256 * np.ceil(growth * pairs.valid.shape[0] / 256))
 
 
 def near_lists(body: BemBody) -> NearLists:
@@ -197,27 +196,16 @@ class BodyMatrices:
 def assemble_body(body: BemBody, near: NearLists) -> BodyMatrices:
     """J-independent body matrices, summed over the Z blade copies."""
     panels = body_panels(body)
-    copies = _copies(panels.corners, body.blades)
     n = panels.areas.shape[0]
-    s_sum = jnp.zeros((n, n))
-    d_sum = jnp.zeros((n, n))
-    for k in range(body.blades):
-        s_k, d_k = influence.influence_matrices(panels.centroids, copies[k], near=near.body[k])
-        s_sum = s_sum + s_k
-        d_sum = d_sum + d_k
+    s_sum, d_sum = influence.influence_matrices(
+        panels.centroids, _copies(panels.corners, body.blades), near=near.body)
     return BodyMatrices(dipole=2.0 * jnp.pi * jnp.eye(n) - d_sum, source=s_sum)
 
 
 def assemble_wake(body: BemBody, near: NearLists):
     """W (N, MC): doublet influence of each wake strip (all Z copies, whole strip length)."""
     panels = body_panels(body)
-    nw, mc = body.wake_nodes.shape[0] - 1, body.wake_nodes.shape[1] - 1
-    copies = _copies(wake_panel_corners(body), body.blades)
-    w = jnp.zeros((panels.areas.shape[0], mc))
-    for k in range(body.blades):
-        d_k = influence.doublet_matrix(panels.centroids, copies[k], near=near.wake[k])
-        w = w + d_k.reshape(-1, nw, mc).sum(axis=1)
-    return w
+    return influence.doublet_matrix(panels.centroids, _grouped_wake(body), near=near.wake)
 
 
 # ----------------------------------------------------------------------------------------
