@@ -138,9 +138,14 @@ def test_face_faces_downstream_and_leading_edge_leads():
     mesh = build(synthetic(), SMALL)
     nc, mc = SMALL.chordwise_panels, SMALL.radial_panels
     n = np.asarray(M.blade_panels(mesh).normals).reshape(2 * nc, mc, 3)
-    # mid-chord panels over the span (exclude the round LE and the closing TE wedge)
-    assert np.all(n[2:nc - 2, :, 0] > 0.2)
-    assert np.all(n[nc + 2:2 * nc - 2, :, 0] < -0.2)
+    # panels between 10 % and 90 % of the chord (not the round LE, not the closing TE wedge)
+    x_c = np.asarray(mesh.chordwise_x_c)
+    mid = 0.5 * (x_c[1:] + x_c[:-1])                      # LE -> TE, per chordwise panel
+    inner = (mid > 0.1) & (mid < 0.9)
+    face = n[:nc][::-1][inner]                            # face panels ordered LE -> TE
+    back = n[nc:][inner]
+    assert inner.sum() >= 3
+    assert np.all(face[:, :-1, 0] > 0.2) and np.all(back[:, :-1, 0] < -0.2)
     b = np.asarray(mesh.blade_nodes)
     assert np.all(_theta(b[nc, :-1]) < _theta(b[0, :-1]))
 
@@ -238,7 +243,12 @@ def test_gradients_match_central_differences(zero_inputs):
     fd = np.stack([(np.asarray(f(eps0 + h * e)) - np.asarray(f(eps0 - h * e))) / (2 * h)
                    for e in np.eye(4)], axis=1)
     assert np.all(np.isfinite(ad))
-    np.testing.assert_allclose(ad, fd, rtol=1e-6, atol=1e-10)
+    # absolute floor: the 1e-10 plus the central-difference round-off of each functional,
+    # ~ 10 eps |f| / h (the normal sum is O(10): 2e-9); where a derivative is exactly 0 (a
+    # uniform rake shift only translates the blade) FD returns that noise
+    f0 = np.abs(np.asarray(f(jnp.asarray(eps0))))[:, None]
+    tol = 1e-10 + 10 * 2.2e-16 * f0 / h + 1e-6 * np.abs(fd)
+    assert np.all(np.abs(ad - fd) <= tol), (ad, fd)
     if zero_inputs:
         g = jax.grad(lambda e: f(e)[2])(jnp.zeros(4))
         assert np.all(np.isfinite(np.asarray(g)))

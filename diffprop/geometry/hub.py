@@ -45,6 +45,7 @@ import numpy as np
 __all__ = ["rotate_about_x", "hub_axial_counts", "hub_sector_nodes"]
 
 _LE_DECAY_X_C = 0.25
+_LE_SAFETY = 2.0
 
 
 def rotate_about_x(nodes, angle):
@@ -106,8 +107,18 @@ def hub_sector_nodes(blade_nodes, *, blades: int, hub_radius_m, upstream_m, down
     width = r_h * pitch_angle
     amp0 = width * jnp.tan(ang_dep - 0.5 * math.pi)
     amp0 = jnp.maximum(amp0, 0.0)
-    decay = np.clip(1.0 - x_c / _LE_DECAY_X_C, 0.0, None) ** 2
-    amp = amp0 * jnp.asarray(decay)                     # (NC+1,)
+    # amplitudes per row: a smooth decay A_0 w_k (w = (1 - x_c / x_d)^2) plus the steps that
+    # keep consecutive rows ordered downstream at every interior column t_j where the root
+    # contour runs upstream near the nose (rows k-1, k: (1-t) dx_b + t dx_f + (A_k-1 - A_k) g > 0)
+    decay = jnp.asarray(np.clip(1.0 - x_c / _LE_DECAY_X_C, 0.0, None) ** 2)
+    dx_b = x_b[1:] - x_b[:-1]
+    dx_f = x_f[1:] - x_f[:-1]
+    t_in, g_in = t[1:-1], g[1:-1]
+    gap = (1.0 - t_in)[None, :] * dx_b[:, None] + t_in[None, :] * dx_f[:, None]
+    need = jnp.max(jnp.maximum(-gap, 0.0) / g_in[None, :], axis=1)      # (NC,) row k-1 -> k
+    steps = _LE_SAFETY * need + amp0 * (decay[:-1] - decay[1:])
+    amp = jnp.concatenate([jnp.cumsum(steps[::-1])[::-1], jnp.zeros(1)])  # A_NC = 0
+    amp0 = amp[0]
 
     # blade region rows
     xs = x_b[:, None] * (1.0 - t) + x_f[:, None] * t - amp[:, None] * g

@@ -377,6 +377,8 @@ def _fold_report(panels: Panels, shape: tuple[int, int], *, radial_axis: int,
 
     if triangles:
         folded = split_bad((0, 1, 2), (0, 2, 3)) & split_bad((1, 2, 3), (1, 3, 0))
+        if skip_last_strip and radial_axis == 1:
+            folded[:, -1] = False
         if folded.any():
             idx = tuple(int(v) for v in np.argwhere(folded)[0])
             return f"panel {idx} is folded (self-intersecting quadrilateral)"
@@ -405,10 +407,10 @@ def check_mesh(mesh: PropellerMesh, file: str = "<case>") -> None:
     nc, mc = mesh.chordwise_panels, mesh.radial_panels
     r_R = np.asarray(mesh.node_r_m) / float(mesh.radius_m)
     blade = _jit_blade_panels(mesh)
-    tip = np.asarray(mesh.blade_nodes)[:, -1]
-    tip_is_point = bool(np.all(np.abs(tip - tip[0]) <= 1e-12 * float(mesh.radius_m)))
-    # a collapsed tip is a fan of triangles around one point: its normals turn by design
-    msg = _fold_report(blade, (2 * nc, mc), radial_axis=1, skip_last_strip=tip_is_point)
+    # the tip strip closes the blade (a fan of triangles around the collapsed tip point, or the
+    # knife edge where the thickness drops to 0): its panels turn and twist by design, so only
+    # their areas are checked
+    msg = _fold_report(blade, (2 * nc, mc), radial_axis=1, skip_last_strip=True)
     if msg is not None:
         j = _strip_of(msg)
         where = f" between r/R = {r_R[j]:.3f} and {r_R[j + 1]:.3f}" if j is not None else ""
@@ -427,8 +429,9 @@ def check_mesh(mesh: PropellerMesh, file: str = "<case>") -> None:
             i, j = divmod(int(inward[0]), hub_shape[1])
             msg = f"panel {(i, j)} faces the axis"
     if msg is not None:
-        raise CaseError(f"{file}: hub mesh: {msg}; the blade root is too skewed or thick for "
-                        "the hub sector (change hub_panels or the root section)")
+        raise CaseError(f"{file}: hub mesh: {msg}; neighbouring blade roots overlap or nearly "
+                        "touch on the hub (root too thick, long or skewed for Z blades), or the "
+                        "hub panels are too few (change hub_panels)")
     wake = _jit_wake_panels(mesh)
     msg = _fold_report(wake, (mesh.wake_panel_count, mc), radial_axis=1, triangles=False)
     if msg is not None:
