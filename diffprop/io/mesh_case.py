@@ -75,7 +75,8 @@ def mesh_options(case: Case | None, *, panels: tuple[int, int] | None = None,
         pair = _int_list(sec, "panels", 2, 1, 400)
         if pair is not None:
             changes["chordwise_panels"], changes["radial_panels"] = pair
-        changes["chordwise_spacing"] = sec.choice("chordwise_spacing", ("cosine-le", "cosine", "uniform"),
+        changes["chordwise_spacing"] = sec.choice("chordwise_spacing",
+                                                  ("cosine-le", "cosine", "uniform"),
                                                   default=opts.chordwise_spacing)
         changes["radial_spacing"] = sec.choice("radial_spacing",
                                                ("cosine", "half-cosine", "uniform"),
