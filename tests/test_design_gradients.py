@@ -1,9 +1,12 @@
 """Design gradients through the whole BEM: reverse-mode AD against central differences.
 
-Step choice: h = 1e-5 times each variable family's bound width along a unit random direction
-in the scaled space (x = lo + (hi - lo) u); the truncation error of the central difference is
-O(h^2 f''') ~ 1e-10 and the round-off O(eps f / h) ~ 1e-11 relative, both far below the
-solver's own tolerances (pressure Kutta to 1e-12), so the difference is accurate to ~1e-7.
+Step choice: the direction is a unit random vector in the scaled space u (x = lo + (hi - lo) u,
+so every family moves in proportion to its bound width) and the step is h = 1e-3 in u. The
+evaluation carries noise of ~1e-10 in eta from the iterative solves (pressure Kutta and wake
+alignment converged to 1e-12 in their own units), so the difference quotient's noise is
+~1e-10 / (2 h |d eta|) ~ 1e-6 relative, and its truncation error (h^2 times the third
+derivative over 6) is of the same order; measured per variable: AD vs FD within 3e-6 at
+h = 1e-3, while h = 1e-5 gives up to 2e-4 from the noise alone (docs/design.md).
 The checks use a coarse mesh (10 x 8 per blade) to stay inside the CI budget; a per-variable
 check on the default mesh is ``benchmarks/gradients.py``.
 """
@@ -41,15 +44,15 @@ def _directional_check(settings, j, seed, rtol):
     x = jnp.asarray(lo + (hi - lo) * rng.uniform(0.3, 0.7, lo.size))   # random admissible
     f = open_water_function(space, j, mesh_options=MESH, settings=settings, x_ref=x,
                             conditions=ow.OpenWaterConditions(reynolds_07R=1e6))
-    v = rng.normal(size=lo.size) * (hi - lo)
-    v = jnp.asarray(v / np.linalg.norm(v))
+    u = rng.normal(size=lo.size)
+    v = jnp.asarray(u / np.linalg.norm(u) * (hi - lo))
 
     def eta(x):
         return f(x)["eta"]
 
     grad = jax.grad(eta)(x)
     assert np.all(np.isfinite(np.asarray(grad)))
-    h = 1e-5
+    h = 1e-3
     fd = (eta(x + h * v) - eta(x - h * v)) / (2 * h)
     ad = jnp.dot(grad, v)
     assert abs(float(ad) / float(fd) - 1.0) < rtol, (float(ad), float(fd))
@@ -71,5 +74,5 @@ def test_gradient_aligned_wake_and_forward_mode():
     f, x, grad = _directional_check(ow.SolverSettings(kutta="pressure", wake_pitch="aligned"),
                                     0.833, seed=11, rtol=1e-5)
     v = jnp.ones_like(x) / np.sqrt(x.size)
-    _, tangent = jax.jvp(lambda x: f(x)["eta"], (x,), (v,))
+    _, tangent = jax.jvp(lambda x: f(x, forward_mode=True)["eta"], (x,), (v,))
     np.testing.assert_allclose(float(tangent), float(jnp.dot(grad, v)), rtol=1e-9)

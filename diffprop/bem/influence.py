@@ -565,7 +565,7 @@ def _far_block(points, soa, groups, want_source):
 
     Returns ``(S, D)`` of shape ``(B, N)`` (S is None when not wanted).
     """
-    s, d = _far_pairs(points, _flat_soa(soa))
+    s, d = (_far_pairs if _use_custom_vjp() else _far_pairs.fun)(points, _flat_soa(soa))
     if groups > 1:
         d = _group_sum(d, groups)
         if want_source:
@@ -589,6 +589,28 @@ def _far_pairs_forward(points, flat):
     rm = x0 * m0 + x1 * m1 + x2 * m2 - mc
     z = x0 * n0 + x1 * n1 + x2 * n2 - nc
     return _far_from_local(rl, rm, z, mom, floor)
+
+
+#: the far and near passes carry hand-written VJPs (fast reverse mode); forward mode
+#: (``jax.jvp``/``jacfwd``) cannot go through a custom VJP, so ``forward_mode_kernels()``
+#: switches to the plain (generically differentiable) kernels while it is active.
+_CUSTOM_VJP = [True]
+
+
+def _use_custom_vjp() -> bool:
+    return _CUSTOM_VJP[-1]
+
+
+class forward_mode_kernels:
+    """Context manager: trace the kernels without custom VJPs (for jax.jvp / jacfwd)."""
+
+    def __enter__(self):
+        _CUSTOM_VJP.append(False)
+        return self
+
+    def __exit__(self, *exc):
+        _CUSTOM_VJP.pop()
+        return False
 
 
 @jax.custom_vjp
@@ -842,7 +864,8 @@ def _near_corrections(points, geom, near: NearPairs, want_source, pair_batch):
     t_all = _panel_table(geom)
     packed = jnp.stack([t_all[c] for c in _NEAR_COLUMNS], axis=1)
     cfg = (float(near.near_factor), float(near.far_factor), bool(want_source))
-    cs, cd = _near_apply(points, packed, fi.reshape(nb, b), pi.reshape(nb, b),
+    near_apply = _near_apply if _use_custom_vjp() else _near_apply.fun
+    cs, cd = near_apply(points, packed, fi.reshape(nb, b), pi.reshape(nb, b),
                          valid.reshape(nb, b), cfg)
     if want_source:
         return cs.reshape(-1)[:k], cd.reshape(-1)[:k]

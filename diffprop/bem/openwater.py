@@ -24,7 +24,6 @@ Wake pitch (docs/bem.md):
 from __future__ import annotations
 
 import dataclasses
-from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -233,8 +232,7 @@ def wake_nodes_for(model: OpenWaterModel, wake_pitch_m):
         ultimate_pitch_m=wake_pitch_m[1], contraction=opts.wake_contraction)
 
 
-@partial(jax.jit, static_argnames=("kutta", "tolerance", "max_iterations", "friction"))
-def _solve_with_wake(model: OpenWaterModel, wake_nodes, near_wake, advance_ratio,
+def solve_with_wake(model: OpenWaterModel, wake_nodes, near_wake, advance_ratio,
                      conditions: OpenWaterConditions, *, kutta, tolerance, max_iterations,
                      friction):
     body = _body(model.mesh, wake_nodes)
@@ -250,6 +248,10 @@ def _solve_with_wake(model: OpenWaterModel, wake_nodes, near_wake, advance_ratio
                              tolerance=tolerance, max_iterations=max_iterations)
     forces = point_forces(model, flow, panels, advance_ratio, conditions, friction=friction)
     return flow, forces
+
+
+_solve_with_wake = jax.jit(solve_with_wake,
+                           static_argnames=("kutta", "tolerance", "max_iterations", "friction"))
 
 
 def section_reynolds(model: OpenWaterModel, advance_ratio, conditions: OpenWaterConditions):

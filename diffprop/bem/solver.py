@@ -365,7 +365,9 @@ def _pressure_kutta(residual, initial, tolerance, max_iterations):
         return x, (k.astype(float), r)
 
     def tangent_solve(g, y):
-        jac = jax.jacfwd(g)(y)
+        # g is linear: its matrix from its action on the basis (no forward-mode AD needed,
+        # so this also works through kernels that carry custom VJPs)
+        jac = jax.vmap(g)(jnp.eye(y.size)).T
         return jnp.linalg.solve(jac, y)
 
     return jax.lax.custom_root(residual, initial, newton, tangent_solve, has_aux=True)

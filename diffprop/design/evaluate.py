@@ -30,8 +30,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from diffprop.bem import influence, solver
 from diffprop.bem import openwater as ow
-from diffprop.bem import solver
 from diffprop.bem.cavitation import smooth_minimum
 from diffprop.design.parameterisation import DesignSpace, design_vector, to_propeller
 
@@ -42,7 +42,7 @@ def _fixed_point_pitch(model, near_wake, advance_ratio, conditions, settings, in
               max_iterations=settings.kutta_max_iterations, friction=settings.friction)
 
     def update(p):
-        flow, _ = ow._solve_with_wake(model, ow.wake_nodes_for(model, p), near_wake,
+        flow, _ = ow.solve_with_wake(model, ow.wake_nodes_for(model, p), near_wake,
                                       advance_ratio, conditions, **kw)
         return ow.aligned_wake_pitch(model, flow, advance_ratio, conditions.shaft_speed_rps,
                                      settings.wake_pitch_floor)
@@ -67,7 +67,8 @@ def _fixed_point_pitch(model, near_wake, advance_ratio, conditions, settings, in
 
     def tangent_solve(g, y):
         shape = y.shape
-        jac = jax.jacfwd(lambda z: g(z.reshape(shape)).ravel())(jnp.zeros(y.size))
+        basis = jnp.eye(y.size).reshape((y.size,) + shape)
+        jac = jax.vmap(lambda z: g(z).ravel())(basis).T
         return jnp.linalg.solve(jac, y.ravel()).reshape(shape)
 
     p, (k, change) = jax.lax.custom_root(residual, initial, solve, tangent_solve, has_aux=True)
@@ -97,17 +98,30 @@ def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_option
     j = jnp.asarray(float(advance_ratio))
     pitch_ref = jax.lax.stop_gradient(pitch_ref)
 
-    def evaluate(x):
+    def evaluate(x, *, forward_mode: bool = False):
+        """``forward_mode=True`` traces the influence kernels without their custom VJPs, so
+        ``jax.jvp``/``jax.jacfwd`` work (reverse mode is faster with the default)."""
         return _evaluate(space, jnp.asarray(x, float), near_body, near_wake, pitch_ref, j,
-                         conditions, settings=settings, options=options)
+                         conditions, settings=settings, options=options,
+                         forward_mode=forward_mode)
 
     return evaluate
 
 
-@partial(jax.jit, static_argnames=("settings", "options"))
-def _evaluate(space, x, near_body, near_wake, pitch_ref, j, conditions, *, settings, options):
+@partial(jax.jit, static_argnames=("settings", "options", "forward_mode"))
+def _evaluate(space, x, near_body, near_wake, pitch_ref, j, conditions, *, settings, options,
+              forward_mode=False):
     """The traced evaluation; pair lists are arguments (not constants) so XLA does not fold
     the index arrays into the program."""
+    if forward_mode:
+        with influence.forward_mode_kernels():
+            return _evaluate_body(space, x, near_body, near_wake, pitch_ref, j, conditions,
+                                  settings, options)
+    return _evaluate_body(space, x, near_body, near_wake, pitch_ref, j, conditions, settings,
+                          options)
+
+
+def _evaluate_body(space, x, near_body, near_wake, pitch_ref, j, conditions, settings, options):
     kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
               max_iterations=settings.kutta_max_iterations, friction=settings.friction)
     prop = to_propeller(space, x)
@@ -117,7 +131,7 @@ def _evaluate(space, x, near_body, near_wake, pitch_ref, j, conditions, *, setti
     else:
         pitch = ow.undisturbed_wake_pitch(model, j, settings.wake_pitch_floor)
         wake_ok = jnp.asarray(True)
-    flow, forces = ow._solve_with_wake(model, ow.wake_nodes_for(model, pitch), near_wake,
+    flow, forces = ow.solve_with_wake(model, ow.wake_nodes_for(model, pitch), near_wake,
                                        j, conditions, **kw)
     mesh = model.mesh
     nc, mc = mesh.chordwise_panels, mesh.radial_panels

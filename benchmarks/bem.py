@@ -1,0 +1,124 @@
+"""Benchmark of the open-water panel solution of DTMB 4119.
+
+    python benchmarks/bem.py [--quick] [--json FILE]
+
+Full: PROPAN's DTMB 4119 panel counts (40 chordwise per side x 40 radial = 3 200 panels per
+blade, hub sector 72 axial x 16 circumferential = 1 152, wake 40 x 160 per blade); --quick:
+the default mesh. Reports, measured in one run on this machine:
+
+* ``compile_seconds``: first model build + first J minus the same work once compiled;
+* ``seconds_per_J`` (6-point curve J = 0.5 .. 1.1, pressure Kutta, wake pitch set per J as
+  the case says), and ``curve_seconds``;
+* ``solve_seconds``: our LU factorisation + solve of the body matrix (jax.scipy), and
+  ``lapack_solve_seconds``: numpy.linalg.solve (LAPACK gesv) of a matrix of the same size;
+* ``ns_per_panel_pair``: body + wake assembly wall time / (field points x all source and
+  doublet panels of all blades, wake included);
+* ``peak_rss_mb``: peak resident memory of the process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import time
+import warnings
+
+import jax
+import numpy as np
+
+import diffprop  # noqa: F401
+from diffprop.bem import openwater as ow
+from diffprop.bem import solver
+from diffprop.geometry.mesh import MeshOptions
+from diffprop.io.case import load_case
+from diffprop.io.openwater_case import load_openwater_case
+from diffprop.io.propeller import load_propeller
+
+JS = (0.5, 0.7, 0.833, 0.9, 1.0, 1.1)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="default mesh instead of PROPAN's")
+    ap.add_argument("--json", default=None, metavar="FILE")
+    ap.add_argument("--wake", default=None, choices=("aligned", "undisturbed"))
+    args = ap.parse_args(argv)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        case = load_case("dtmb4119")
+        prop = load_propeller(case)
+    owc = load_openwater_case(case)
+    settings = owc.settings
+    if args.wake:
+        settings = ow.SolverSettings(kutta=settings.kutta, wake_pitch=args.wake)
+    opts = MeshOptions() if args.quick else MeshOptions(
+        chordwise_panels=40, radial_panels=40, hub_upstream_panels=16,
+        hub_downstream_panels=16, hub_circumferential_panels=16, wake_panels=160)
+
+    t0 = time.perf_counter()
+    model = ow.prepare(prop, opts)
+    jax.block_until_ready(model.factors.lu)
+    p = ow.solve_point(model, JS[0], owc.conditions, settings)
+    first = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    model = ow.prepare(prop, opts)
+    jax.block_until_ready(model.factors.lu)
+    prepare_s = time.perf_counter() - t0
+    times, pitch = [], None
+    t_curve = time.perf_counter()
+    for j in JS:
+        t = time.perf_counter()
+        p = ow.solve_point(model, j, owc.conditions, settings, initial_wake_pitch=pitch)
+        jax.block_until_ready(p.forces.thrust_coefficient)
+        pitch = p.wake_pitch_m if settings.wake_pitch == "aligned" else None
+        times.append(time.perf_counter() - t)
+    curve_s = time.perf_counter() - t_curve
+    compile_s = max(first - prepare_s - times[0], 0.0)
+
+    # assembly alone (compiled), body + one wake
+    body = ow._body(model.mesh, p.wake_nodes)
+    near = solver.NearLists(model.near.body, ow._wake_near(model, p.wake_nodes))
+    asm = jax.jit(lambda b, nr: (solver.assemble_body(b, nr).dipole, solver.assemble_wake(b, nr)))
+    jax.block_until_ready(asm(body, near))
+    t = time.perf_counter()
+    jax.block_until_ready(asm(body, near))
+    asm_s = time.perf_counter() - t
+    n = model.matrices.dipole.shape[0]
+    nw_panels = (body.wake_nodes.shape[0] - 1) * (body.wake_nodes.shape[1] - 1)
+    pairs = n * prop.blades * (n + nw_panels)
+
+    a = np.asarray(model.matrices.dipole)
+    b = np.random.default_rng(0).normal(size=n)
+    fac = jax.jit(lambda m, r: solver.linear_solve(m, solver.factorise(m), r))
+    jax.block_until_ready(fac(model.matrices.dipole, b))
+    t = time.perf_counter()
+    jax.block_until_ready(fac(model.matrices.dipole, b))
+    solve_s = time.perf_counter() - t
+    t = time.perf_counter()
+    np.linalg.solve(a, b)
+    lapack_s = time.perf_counter() - t
+
+    out = {
+        "mesh": "default" if args.quick else "PROPAN (40,40; hub 72x16; wake 160)",
+        "panels": int(n), "wake_panels_per_blade": int(nw_panels), "blades": prop.blades,
+        "wake_pitch": settings.wake_pitch, "kutta": settings.kutta,
+        "compile_seconds": compile_s, "prepare_seconds": prepare_s,
+        "seconds_per_J": float(np.mean(times)), "curve_seconds": curve_s,
+        "solve_seconds": solve_s, "lapack_solve_seconds": lapack_s,
+        "solve_over_lapack": solve_s / lapack_s,
+        "assembly_seconds": asm_s, "ns_per_panel_pair": asm_s / pairs * 1e9,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+    print(f"{'quantity':28s} value")
+    for k, v in out.items():
+        print(f"{k:28s} {v:.4g}" if isinstance(v, float) else f"{k:28s} {v}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,105 @@
+"""Benchmark of design gradients through the whole BEM (issue 5).
+
+    python benchmarks/gradients.py [--quick] [--json FILE]
+
+At the default mesh (``--quick``: a 10 x 8 coarse mesh), pressure Kutta, for the design
+space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in one run:
+
+* ``forward_seconds``: one evaluation of eta (compiled; compile excluded);
+* ``gradient_seconds``: reverse-mode gradient of eta w.r.t. all n variables (compiled);
+* ``grad_over_forward``: their ratio (goal <= 3);
+* ``fd_over_ad``: the time of central finite differences of all variables (2 n evaluations,
+  the cost of a two-sided check; n + 1 for one-sided) over the gradient time;
+* ``max_rel_error``: per-variable AD vs central FD (step 1e-5 of each bound width);
+* ``peak_rss_mb``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import time
+import warnings
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import diffprop  # noqa: F401
+from diffprop.bem import openwater as ow
+from diffprop.design import bounds, design_vector, make_design_space
+from diffprop.design.evaluate import open_water_function
+from diffprop.geometry.mesh import MeshOptions
+from diffprop.io.case import load_case
+from diffprop.io.propeller import load_propeller
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--json", default=None, metavar="FILE")
+    ap.add_argument("--wake", default="undisturbed", choices=("aligned", "undisturbed"))
+    args = ap.parse_args(argv)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        prop = load_propeller(load_case("dtmb4119"))
+    ncp = 3 if args.quick else 5
+    space = make_design_space(prop, ("pitch", "skew", "chord", "camber"), control_points=ncp)
+    mesh = (MeshOptions(chordwise_panels=10, radial_panels=8, wake_panels=16,
+                        hub_upstream_panels=4, hub_downstream_panels=4,
+                        hub_circumferential_panels=4) if args.quick else MeshOptions())
+    settings = ow.SolverSettings(kutta="pressure", wake_pitch=args.wake)
+    x = design_vector(space)
+    lo, hi = bounds(space)
+    x = jnp.asarray(lo + (hi - lo) * 0.5 + 0.01 * (hi - lo))    # off the flat base tables
+    t = time.perf_counter()
+    f = open_water_function(space, 0.833, mesh_options=mesh, settings=settings, x_ref=x,
+                            conditions=ow.OpenWaterConditions(reynolds_07R=1e6))
+    setup_s = time.perf_counter() - t
+    eta = lambda x: f(x)["eta"]
+    grad = jax.grad(eta)
+
+    t = time.perf_counter()
+    jax.block_until_ready(eta(x))
+    fwd_first = time.perf_counter() - t
+    t = time.perf_counter()
+    jax.block_until_ready(eta(x))
+    fwd = time.perf_counter() - t
+    t = time.perf_counter()
+    jax.block_until_ready(grad(x))
+    grad_first = time.perf_counter() - t
+    t = time.perf_counter()
+    g = np.asarray(jax.block_until_ready(grad(x)))
+    grad_s = time.perf_counter() - t
+
+    n = x.size
+    t = time.perf_counter()
+    fd = np.zeros(n)
+    for i in range(n):
+        h = 1e-5 * (hi[i] - lo[i])
+        e = jnp.zeros(n).at[i].set(h)
+        fd[i] = (float(eta(x + e)) - float(eta(x - e))) / (2 * h)
+    fd_s = time.perf_counter() - t
+    scale = np.max(np.abs(fd))
+    rel = np.abs(g - fd) / np.maximum(np.abs(fd), 1e-3 * scale)
+    out = {
+        "mesh": "coarse 10x8" if args.quick else "default", "variables": int(n),
+        "wake_pitch": args.wake, "setup_seconds": setup_s,
+        "forward_compile_seconds": fwd_first - fwd, "gradient_compile_seconds": grad_first - grad_s,
+        "forward_seconds": fwd, "gradient_seconds": grad_s,
+        "grad_over_forward": grad_s / fwd, "fd_seconds": fd_s, "fd_over_ad": fd_s / grad_s,
+        "max_rel_error": float(rel.max()),
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+    print(f"{'quantity':26s} value")
+    for k, v in out.items():
+        print(f"{k:26s} {v:.4g}" if isinstance(v, float) else f"{k:26s} {v}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
