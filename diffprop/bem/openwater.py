@@ -71,8 +71,8 @@ class SolverSettings:
     kutta_tolerance: float = 1e-12
     kutta_max_iterations: int = 30
     alignment_tolerance: float = 1e-6       # relative change of the wake pitch
-    alignment_max_iterations: int = 12
-    alignment_relaxation: float = 1.0
+    alignment_max_iterations: int = 30
+    alignment_relaxation: float = 0.5       # p <- p + a (G(p) - p): damps the 2-cycle
     friction: bool = True
 
 
@@ -193,7 +193,9 @@ def aligned_wake_pitch(model: OpenWaterModel, flow: solver.FlowSolution, advance
                        shaft_speed_rps, floor: float):
     """Near- and ultimate-wake pitch (2, MC+1) from the mean induced velocity of the computed
     circulation (module docstring): at the blade u_t = Z Gamma / (4 pi r) and u_a from
-    u_a (V_A + u_a) = u_t (omega r - u_t); in the ultimate wake both are doubled."""
+    u_a (V_A + u_a) = u_t (omega r - u_t); in the ultimate wake both are doubled and, with the
+    mesh option ``wake_ultimate_pitch = "mean"`` (default), replaced by their r dr-weighted
+    mean (a radius-varying ultimate pitch shears and folds the far sheet)."""
     prop = model.propeller
     n, d = shaft_speed_rps, prop.diameter_m
     va = advance_ratio * n * d
@@ -213,7 +215,10 @@ def aligned_wake_pitch(model: OpenWaterModel, flow: solver.FlowSolution, advance
         ])
         return smooth_max(nodes, floor * model.blade_pitch_nodes_m, 0.02 * d)
 
-    return jnp.stack([pitch_for(ut_disc), pitch_for(2.0 * ut_disc)])
+    ultimate = mesh_mod.ultimate_wake_pitch(pitch_for(2.0 * ut_disc),
+                                            model.mesh.node_r_m / model.mesh.radius_m,
+                                            model.options.wake_ultimate_pitch)
+    return jnp.stack([pitch_for(ut_disc), ultimate])
 
 
 def wake_nodes_for(model: OpenWaterModel, wake_pitch_m):

@@ -42,6 +42,12 @@ def _fixed_point_pitch(model, near_wake, advance_ratio, conditions, settings, in
               max_iterations=settings.kutta_max_iterations, friction=settings.friction)
 
     def update(p):
+        # custom_root differentiates its residual in forward mode (implicit JVP rule), which
+        # cannot pass the kernels' custom VJPs: trace this part with the plain kernels
+        with influence.forward_mode_kernels():
+            return _update(p)
+
+    def _update(p):
         flow, _ = ow.solve_with_wake(model, ow.wake_nodes_for(model, p), near_wake,
                                       advance_ratio, conditions, **kw)
         return ow.aligned_wake_pitch(model, flow, advance_ratio, conditions.shaft_speed_rps,
@@ -57,10 +63,13 @@ def _fixed_point_pitch(model, near_wake, advance_ratio, conditions, settings, in
             _, k, change = state
             return (k < 60) & (change > tol)
 
+        relax = settings.alignment_relaxation
+
         def body(state):
             p, k, _ = state
-            new = update(p)
-            return new, k + 1, jnp.max(jnp.abs(new - p)) / jnp.max(jnp.abs(p))
+            g = update(p)
+            change = jnp.max(jnp.abs(g - p)) / jnp.max(jnp.abs(p))
+            return p + relax * (g - p), k + 1, change
 
         p, k, change = jax.lax.while_loop(cond, body, (p0, jnp.asarray(0), jnp.asarray(1.0)))
         return p, (k.astype(float), change)
@@ -72,7 +81,7 @@ def _fixed_point_pitch(model, near_wake, advance_ratio, conditions, settings, in
         return jnp.linalg.solve(jac, y.ravel()).reshape(shape)
 
     p, (k, change) = jax.lax.custom_root(residual, initial, solve, tangent_solve, has_aux=True)
-    return p, change <= 1e-10
+    return p, change <= 1e-10, change
 
 
 def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_options=None,
@@ -127,10 +136,12 @@ def _evaluate_body(space, x, near_body, near_wake, pitch_ref, j, conditions, set
     prop = to_propeller(space, x)
     model = ow.build_model(prop, options, near_body)
     if settings.wake_pitch == "aligned":
-        pitch, wake_ok = _fixed_point_pitch(model, near_wake, j, conditions, settings, pitch_ref)
+        pitch, wake_ok, wake_change = _fixed_point_pitch(model, near_wake, j, conditions,
+                                                         settings, pitch_ref)
     else:
         pitch = ow.undisturbed_wake_pitch(model, j, settings.wake_pitch_floor)
         wake_ok = jnp.asarray(True)
+        wake_change = jnp.asarray(0.0)
     flow, forces = ow.solve_with_wake(model, ow.wake_nodes_for(model, pitch), near_wake,
                                        j, conditions, **kw)
     mesh = model.mesh
@@ -142,7 +153,8 @@ def _evaluate_body(space, x, near_body, near_wake, pitch_ref, j, conditions, set
                 eta=forces.efficiency, KT_inviscid=forces.thrust_coefficient_inviscid,
                 KQ_inviscid=forces.torque_coefficient_inviscid,
                 Cp_min_soft=smooth_minimum(cp, axis=0),
-                kutta_converged=flow.kutta_converged, wake_converged=wake_ok)
+                kutta_converged=flow.kutta_converged, wake_converged=wake_ok,
+                wake_change=wake_change)
 
 
 def open_water_sensitivities(space: DesignSpace, x, advance_ratio, *, mesh_options=None,
