@@ -20,6 +20,7 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
+from diffprop._pchip import pchip_evaluate, pchip_slopes
 from diffprop._pytree import pytree_dataclass, static_field
 from diffprop.errors import CaseError
 
@@ -54,50 +55,11 @@ def given_curve(x, y, *, x_label="x", y_label="y", source="<table>", x_scale=1.0
                       source=source, x_scale=float(x_scale))
 
 
-def _safe_div(a, b):
-    ok = b != 0.0
-    return jnp.where(ok, a / jnp.where(ok, b, 1.0), 0.0)
-
-
-def pchip_slopes(x, y):
-    """Node derivatives of the PCHIP interpolant (Fritsch & Butland 1984)."""
-    h = jnp.diff(x)
-    delta = jnp.diff(y) / h
-    if x.shape[0] == 2:
-        return jnp.stack([delta[0], delta[0]])
-    h0, h1 = h[:-1], h[1:]
-    d0, d1 = delta[:-1], delta[1:]
-    w1 = 2.0 * h1 + h0
-    w2 = h1 + 2.0 * h0
-    same_sign = d0 * d1 > 0.0
-    harmonic = _safe_div(w1 + w2, _safe_div(w1, d0) + _safe_div(w2, d1))
-    interior = jnp.where(same_sign, harmonic, 0.0)
-
-    def end(hA, hB, dA, dB):
-        d = ((2.0 * hA + hB) * dA - hA * dB) / (hA + hB)
-        d = jnp.where(jnp.sign(d) != jnp.sign(dA), 0.0, d)
-        return jnp.where((jnp.sign(dA) != jnp.sign(dB)) & (jnp.abs(d) > 3.0 * jnp.abs(dA)),
-                         3.0 * dA, d)
-
-    first = end(h[0], h[1], delta[0], delta[1])
-    last = end(h[-1], h[-2], delta[-1], delta[-2])
-    return jnp.concatenate([first[None], interior, last[None]])
-
-
 def evaluate(curve: GivenCurve, xq):
     """Interpolated y at ``xq`` (same units as ``curve.x``); NaN outside [x0, xn]."""
     x, y = curve.x, curve.y
     xq = jnp.asarray(xq, dtype=float)
-    d = pchip_slopes(x, y)
-    i = jnp.clip(jnp.searchsorted(x, xq, side="right") - 1, 0, x.shape[0] - 2)
-    h = x[i + 1] - x[i]
-    t = (xq - x[i]) / h
-    t2, t3 = t * t, t * t * t
-    h00 = 2.0 * t3 - 3.0 * t2 + 1.0
-    h10 = t3 - 2.0 * t2 + t
-    h01 = -2.0 * t3 + 3.0 * t2
-    h11 = t3 - t2
-    value = h00 * y[i] + h10 * h * d[i] + h01 * y[i + 1] + h11 * h * d[i + 1]
+    value = pchip_evaluate(x, y, pchip_slopes(x, y), xq)
     inside = (xq >= x[0]) & (xq <= x[-1])
     return jnp.where(inside, value, jnp.nan)
 
