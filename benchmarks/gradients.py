@@ -10,7 +10,8 @@ space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in o
 * ``grad_over_forward``: their ratio (goal <= 3);
 * ``fd_over_ad``: the time of central finite differences of all variables (2 n evaluations,
   the cost of a two-sided check; n + 1 for one-sided) over the gradient time;
-* ``max_rel_error``: per-variable AD vs central FD (step 1e-5 of each bound width);
+* ``max_rel_error``: per-variable AD vs central FD (step 1e-3 of each bound width, at a
+  seeded random admissible design);
 * ``peak_rss_mb``.
 """
 
@@ -28,7 +29,7 @@ import numpy as np
 
 import diffprop  # noqa: F401
 from diffprop.bem import openwater as ow
-from diffprop.design import bounds, design_vector, make_design_space
+from diffprop.design import bounds, make_design_space
 from diffprop.design.evaluate import open_water_function
 from diffprop.geometry.mesh import MeshOptions
 from diffprop.io.case import load_case
@@ -50,9 +51,10 @@ def main(argv=None) -> int:
                         hub_upstream_panels=4, hub_downstream_panels=4,
                         hub_circumferential_panels=4) if args.quick else MeshOptions())
     settings = ow.SolverSettings(kutta="pressure", wake_pitch=args.wake)
-    x = design_vector(space)
     lo, hi = bounds(space)
-    x = jnp.asarray(lo + (hi - lo) * 0.5 + 0.01 * (hi - lo))    # off the flat base tables
+    # a seeded random admissible design: the base tables' flat skew/rake columns are where the
+    # pchip slope rule is not differentiable (docs/design.md)
+    x = jnp.asarray(lo + (hi - lo) * np.random.default_rng(7).uniform(0.3, 0.7, lo.size))
     t = time.perf_counter()
     f = open_water_function(space, 0.833, mesh_options=mesh, settings=settings, x_ref=x,
                             conditions=ow.OpenWaterConditions(reynolds_07R=1e6))
@@ -77,7 +79,7 @@ def main(argv=None) -> int:
     t = time.perf_counter()
     fd = np.zeros(n)
     for i in range(n):
-        h = 1e-5 * (hi[i] - lo[i])
+        h = 1e-3 * (hi[i] - lo[i])      # step choice: tests/test_design_gradients.py
         e = jnp.zeros(n).at[i].set(h)
         fd[i] = (float(eta(x + e)) - float(eta(x - e))) / (2 * h)
     fd_s = time.perf_counter() - t
