@@ -286,10 +286,8 @@ def point_forces(model, flow, panels, advance_ratio, conditions, *, friction=Tru
         re = section_reynolds(model, advance_ratio, conditions)
         cf = strip_friction_coefficient(re)
         k = section_form_factor(model.strips.thickness_ratio)
-        mc = nb.shape[1] - 1
         cf_panel = jnp.concatenate([jnp.tile(cf, nb.shape[0] - 1), jnp.zeros(n_total - n_blade)])
         k_panel = jnp.concatenate([jnp.tile(k, nb.shape[0] - 1), jnp.ones(n_total - n_blade)])
-        del mc
         tau = friction_traction(flow.velocity, conditions.density_kg_m3, cf_panel, k_panel)
     else:
         tau = jnp.zeros_like(flow.velocity)

@@ -50,8 +50,6 @@ def section_cp(point: ow.OpenWaterPoint, model: ow.OpenWaterModel, r_R: float = 
     """Chordwise Cp (by n^2 D^2) on face and back at r/R, interpolated between strips."""
     mesh = model.mesh
     nc, mc = mesh.chordwise_panels, mesh.radial_panels
-    prop = model.propeller
-    n = None
     cp = np.asarray(point.flow.pressure)[: 2 * nc * mc].reshape(2 * nc, mc)
     rr = np.asarray(mesh.strip_r_m) / float(mesh.radius_m)
     k = int(np.clip(np.searchsorted(rr, r_R) - 1, 0, mc - 2))
@@ -59,7 +57,6 @@ def section_cp(point: ow.OpenWaterPoint, model: ow.OpenWaterModel, r_R: float = 
     strip = (1 - w) * cp[:, k] + w * cp[:, k + 1]
     x_c = np.asarray(mesh.chordwise_x_c)
     mid = 0.5 * (x_c[1:] + x_c[:-1])          # LE -> TE
-    del n, prop
     return mid[::-1], strip[:nc], mid, strip[nc:]
 
 
