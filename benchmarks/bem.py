@@ -19,13 +19,13 @@ the default mesh. Reports, measured in one run on this machine:
 from __future__ import annotations
 
 import argparse
-import json
 import resource
 import time
 import warnings
 
 import jax
 import numpy as np
+from _report import report
 
 import diffprop  # noqa: F401
 from diffprop.bem import openwater as ow
@@ -111,12 +111,7 @@ def main(argv=None) -> int:
         "assembly_seconds": asm_s, "ns_per_panel_pair": asm_s / pairs * 1e9,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
-    print(f"{'quantity':28s} value")
-    for k, v in out.items():
-        print(f"{k:28s} {v:.4g}" if isinstance(v, float) else f"{k:28s} {v}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(out, fh, indent=2)
+    report(out, args.json)
     return 0
 
 

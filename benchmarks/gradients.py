@@ -18,7 +18,6 @@ space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in o
 from __future__ import annotations
 
 import argparse
-import json
 import resource
 import time
 import warnings
@@ -26,6 +25,7 @@ import warnings
 import jax
 import jax.numpy as jnp
 import numpy as np
+from _report import report
 
 import diffprop  # noqa: F401
 from diffprop.bem import openwater as ow
@@ -94,12 +94,7 @@ def main(argv=None) -> int:
         "max_rel_error": float(rel.max()),
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
-    print(f"{'quantity':26s} value")
-    for k, v in out.items():
-        print(f"{k:26s} {v:.4g}" if isinstance(v, float) else f"{k:26s} {v}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(out, fh, indent=2)
+    report(out, args.json)
     return 0
 
 

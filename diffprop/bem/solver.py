@@ -34,7 +34,6 @@ of the differentiated path), so reverse mode costs one adjoint (transposed) solv
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
@@ -373,21 +372,12 @@ def _pressure_kutta(residual, initial, tolerance, max_iterations):
     return jax.lax.custom_root(residual, initial, newton, tangent_solve, has_aux=True)
 
 
-def integrate_forces(panels, pressure, traction=None, *, copies: int = 1,
-                     mask: Sequence | None = None):
-    """Force and moment about the origin on the body (all copies), N and N m.
+def integrate_forces(panels, pressure, traction=None):
+    """Force and moment about the origin on the panels, F = sum (-p n + tau) dS (N, N m).
 
-    F = sum (-p n + tau) dS over the key panels, times the symmetry copies for the x
-    components (the transverse components of Z symmetric blades cancel).
+    For propellers see :func:`diffprop.bem.forces.propeller_forces` (symmetry copies, KT, KQ).
     """
     f = -pressure[:, None] * panels.normals * panels.areas[:, None]
     if traction is not None:
         f = f + traction * panels.areas[:, None]
-    if mask is not None:
-        f = f * jnp.asarray(mask)[:, None]
-    m = jnp.cross(panels.centroids, f)
-    force, moment = f.sum(0), m.sum(0)
-    if copies > 1:
-        force = jnp.array([copies * force[0], 0.0, 0.0])
-        moment = jnp.array([copies * moment[0], 0.0, 0.0])
-    return force, moment
+    return f.sum(0), jnp.cross(panels.centroids, f).sum(0)

@@ -19,7 +19,11 @@ import dataclasses
 import numpy as np
 
 from diffprop.bem import openwater as ow
-from diffprop.bem.cavitation import cavitation_summary, local_cavitation_number
+from diffprop.bem.cavitation import (
+    cavitation_summary,
+    local_cavitation_number,
+    section_pressure_coefficient,
+)
 from diffprop.cli import add_common_arguments
 from diffprop.errors import DiffpropError
 from diffprop.io.case import load_case
@@ -112,9 +116,8 @@ def run(args) -> int:
             nc, mc = model.mesh.chordwise_panels, model.mesh.radial_panels
             va = j * n * d
             r = np.asarray(model.strips.radius_m)
-            vr2 = va**2 + (2 * np.pi * n * r) ** 2
-            cp_vr = np.asarray(p.flow.pressure)[: 2 * nc * mc].reshape(2 * nc, mc) / (
-                0.5 * rho * vr2)[None, :]
+            cp_vr = section_pressure_coefficient(
+                np.asarray(p.flow.pressure)[: 2 * nc * mc].reshape(2 * nc, mc), r, va, n, rho)
             sigma = local_cavitation_number(owc.cavitation, r, va, n, rho)
             mcp, sig, incept, margin = cavitation_summary(cp_vr, sigma)
             for rk, a, b in zip(r / (0.5 * d), np.asarray(mcp), np.asarray(sig), strict=True):

@@ -30,7 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from diffprop.bem import influence, solver
+from diffprop.bem import influence
 from diffprop.bem import openwater as ow
 from diffprop.bem.cavitation import smooth_minimum
 from diffprop.design.parameterisation import DesignSpace, design_vector, to_propeller
@@ -179,4 +179,4 @@ def open_water_sensitivities(space: DesignSpace, x, advance_ratio, *, mesh_optio
     }
 
 
-__all__ = ["open_water_function", "open_water_sensitivities", "solver"]
+__all__ = ["open_water_function", "open_water_sensitivities"]

@@ -1,0 +1,13 @@
+"""Shared output of the benchmark scripts: a two-column table on stdout and optional JSON."""
+
+import json
+
+
+def report(out: dict, json_path: str | None) -> None:
+    width = max(len(k) for k in out) + 2
+    print(f"{'quantity':{width}s} value")
+    for k, v in out.items():
+        print(f"{k:{width}s} {v:.4g}" if isinstance(v, float) else f"{k:{width}s} {v}")
+    if json_path:
+        with open(json_path, "w") as fh:
+            json.dump(out, fh, indent=2)
