@@ -138,8 +138,9 @@ def test_no_negative_chord_adversarial():
 
 def test_hsp5_hub_gap_fill():
     """HSP-5 (ERRATA 5): between the hub 0.15 and the first station 0.2 the distributions are
-    continued C1 with the pchip end slope (exponential for c, t, P; linear for skew, rake, f):
-    positive, equal to the documented hub values, and value and slope continuous at 0.2."""
+    continued C1 with the interpolant's end slope (exponential for c, t, P; linear for skew,
+    rake, f; the skew end slope is the not-a-knot spline's): positive, equal to the documented
+    hub values, and value and slope continuous at 0.2."""
     prop = load_propeller("hsp5")
     assert not radial.has_zero_tip_chord(prop.table)
     t = radial.interpolate_table(prop.table, jnp.array([0.15]), hub_radius_ratio=0.15,
@@ -147,7 +148,7 @@ def test_hsp5_hub_gap_fill():
     assert float(t.c_D[0]) == pytest.approx(0.2891, abs=1e-4)
     assert float(t.t_D[0]) == pytest.approx(0.0450, abs=1e-4)
     assert float(t.P_D[0]) == pytest.approx(0.5106, abs=1e-4)
-    assert float(t.skew_deg[0]) == pytest.approx(-1.45, abs=1e-2)
+    assert float(t.skew_deg[0]) == pytest.approx(-1.711, abs=1e-3)
     rq = jnp.linspace(0.15, 1.0, 1701)
     full = radial.interpolate_table(prop.table, rq, hub_radius_ratio=0.15, zero_tip_chord=False)
     for name in ("c_D", "t_D", "P_D"):

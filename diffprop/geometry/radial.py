@@ -1,8 +1,10 @@
-"""Smooth, shape-preserving radial interpolation of the blade table.
+"""Radial interpolation of the blade table: pchip for the positive distributions and camber, a
+linear-in-the-data cubic spline for the signed skew and rake.
 
-The interpolant is the C1 monotone piecewise cubic Hermite of Fritsch & Carlson (1980) with
-the slope rule of Fritsch & Butland (1984) -- the "pchip" of Moler (2004), *Numerical Computing
-with MATLAB*, ch. 3, and of ``scipy.interpolate.PchipInterpolator`` (the tests compare with it):
+**pchip** (chord, thickness, pitch, camber ratio f/c). The C1 monotone piecewise cubic Hermite
+of Fritsch & Carlson (1980) with the slope rule of Fritsch & Butland (1984) -- the "pchip" of
+Moler (2004), *Numerical Computing with MATLAB*, ch. 3, and of
+``scipy.interpolate.PchipInterpolator`` (the tests compare with it):
 
 * interior slope at station k: weighted harmonic mean of the neighbouring secants
   ``d_k = (w1 + w2) / (w1 / delta_{k-1} + w2 / delta_k)`` with ``w1 = 2 h_k + h_{k-1}``,
@@ -16,13 +18,35 @@ stations, so positive data (chord, thickness, pitch) give a positive interpolant
 Gradients with respect to the tabulated values are finite everywhere: the harmonic mean is
 written as ``(w1 + w2) delta_{k-1} delta_k / (w1 delta_k + w2 delta_{k-1})`` and evaluated with
 the double-``where`` trick (the denominator is replaced by 1 wherever the branch is not taken),
-so zero or sign-changing secants yield slope 0 with gradient 0, never NaN.
+so zero or sign-changing secants yield slope 0 with gradient 0, never NaN. pchip is, however,
+not *linear* in the data: at a flat column (all secants 0) it is only positively homogeneous,
+and AD returns the frozen-slope branch (5e-2 off a central difference, docs/design.md).
 
-Why not ``interpax``: its ``interp1d(method="monotonic")`` does the same Fritsch-Carlson
-construction, but we need the end-slope limiter identical to scipy's (for the reference test),
-the double-``where`` guarantee at zero/opposite secants on the gradient path, C1 linear/exponential
-extrapolation outside the table (hub gap), and the ``c / sqrt(1 - r/R)`` tip transform; these
-are ~80 lines here, with no dependency on interpax internals.
+**Not-a-knot cubic spline** (skew, rake: :func:`spline_slopes`, :func:`spline_interpolate`).
+The C2 interpolating cubic spline with the not-a-knot end conditions (de Boor, *A Practical
+Guide to Splines*, ch. IV; ``scipy.interpolate.CubicSpline(bc_type="not-a-knot")``, the tests
+compare with it). Its station slopes ``s`` solve the (n x n) tridiagonal system
+
+* interior rows: ``h_k s_{k-1} + 2 (h_{k-1} + h_k) s_k + h_{k-1} s_{k+1}
+  = 3 (h_k delta_{k-1} + h_{k-1} delta_k)`` (continuity of the second derivative);
+* first row (third derivative continuous at x_1): ``h_1 s_0 + (h_0 + h_1) s_1
+  = ((h_0 + 2 (h_0 + h_1)) h_1 delta_0 + h_0^2 delta_1) / (h_0 + h_1)``, last row mirrored;
+* n = 3: the parabola through the three points; n = 2: the line;
+
+and the curve is the cubic Hermite with values y and slopes s. The matrix depends on the radii
+only, so the interpolant is linear in the tabulated values: derivatives with respect to them
+are exact and smooth everywhere, also at DTMB 4119's identically zero skew and rake. It is not
+shape-preserving (it may overshoot between stations), which is harmless for signed
+distributions. Skew and rake are typically smooth near-polynomial curves, which not-a-knot
+reproduces exactly up to cubics.
+
+Why not ``interpax``: its monotonic mode is the same Fritsch-Carlson construction, but we need
+the end-slope limiter identical to scipy's (for the reference test), the double-``where``
+guarantee at zero/opposite secants on the gradient path, C1 linear/exponential extrapolation
+outside the table (hub gap), and the ``c / sqrt(1 - r/R)`` tip transform. Its
+``CubicSpline`` (scipy-like, not-a-knot) extrapolates with the end cubic or NaN, not with the
+C1 linear continuation below; the spline here is one ``jnp.linalg.solve`` on the Hermite
+evaluator we already have.
 
 Blade-table rules (:func:`interpolate_table`):
 
@@ -34,11 +58,13 @@ Blade-table rules (:func:`interpolate_table`):
   ``y = g sqrt(1 - r/R)`` is exactly 0 at r/R = 1. The thickness/chord ratio at the tip is then
   the finite ``g_t / g_c`` (:func:`thickness_chord_ratio`).
 * **Outside the tabulated range** (e.g. HSP-5, whose table starts at r/R = 0.2 above its hub at
-  0.15, ERRATA 5): each distribution is continued C1 from the end station with the pchip end
-  slope ``d``: positive quantities (chord, thickness, pitch) as ``y_0 exp(d (r - r_0) / y_0)``
-  (linear in log y, so they stay positive), signed ones (skew, rake, camber) linearly
-  ``y_0 + d (r - r_0)``. For HSP-5 this gives at the hub r/R = 0.15: c/D = 0.2891,
-  t/D = 0.0450, P/D = 0.5106, skew = -1.45 deg, f/c = 0.0065 (see docs/sections.md).
+  0.15, ERRATA 5): each distribution is continued C1 from the end station with the
+  interpolant's end slope ``d``: positive quantities (chord, thickness, pitch) as
+  ``y_0 exp(d (r - r_0) / y_0)`` (linear in log y, so they stay positive), signed ones (skew,
+  rake, camber) linearly ``y_0 + d (r - r_0)``, with ``d`` the pchip end slope for camber and
+  the spline's end slope for skew and rake. For HSP-5 this gives at the hub r/R = 0.15:
+  c/D = 0.2891, t/D = 0.0450, P/D = 0.5106, skew = -1.711 deg (pchip gave -1.451),
+  f/c = 0.0065 (see docs/sections.md).
 """
 
 from __future__ import annotations
@@ -62,11 +88,61 @@ __all__ = [
     "pchip_slopes",
     "pchip_evaluate",
     "pchip_interpolate",
+    "spline_slopes",
+    "spline_interpolate",
     "interpolate_table",
     "interpolate_fields",
     "thickness_chord_ratio",
     "has_zero_tip_chord",
 ]
+
+
+# ---- linear-in-data cubic spline (signed distributions) -----------------------------------
+
+def spline_slopes(x, y):
+    """Station slopes of the not-a-knot C2 cubic spline through (x, y) (module docstring).
+
+    ``x`` strictly increasing, shape (n,), n >= 2; ``y`` shape (n,) or (..., n) (batched over
+    leading axes). Linear in ``y``: ``s = A(x)^{-1} b(x) y``, solved densely (n ~ 10-20).
+    n = 3 gives the interpolating parabola, n = 2 the line (as scipy's ``CubicSpline``).
+    """
+    x = jnp.asarray(x, dtype=float)
+    y = jnp.asarray(y, dtype=float)
+    n = x.shape[-1]
+    h = jnp.diff(x)
+    delta = jnp.diff(y, axis=-1) / h
+    if n == 2:
+        return jnp.concatenate([delta, delta], axis=-1)
+    if n == 3:
+        curv = (delta[..., 1] - delta[..., 0]) / (h[0] + h[1])        # p'' / 2
+        d0 = delta[..., 0]
+        return jnp.stack([d0 - curv * h[0], d0 + curv * h[0], d0 + curv * (h[0] + 2.0 * h[1])],
+                         axis=-1)
+    h_prev, h_next = h[:-1], h[1:]
+    inner = jnp.arange(1, n - 1)
+    a = jnp.zeros((n, n))
+    a = a.at[inner, inner - 1].set(h_next)
+    a = a.at[inner, inner].set(2.0 * (h_prev + h_next))
+    a = a.at[inner, inner + 1].set(h_prev)
+    span0, span1 = h[0] + h[1], h[-1] + h[-2]
+    a = a.at[0, 0].set(h[1]).at[0, 1].set(span0)
+    a = a.at[-1, -1].set(h[-2]).at[-1, -2].set(span1)
+    rhs_inner = 3.0 * (h_next * delta[..., :-1] + h_prev * delta[..., 1:])
+    rhs_first = ((h[0] + 2.0 * span0) * h[1] * delta[..., 0] + h[0] ** 2 * delta[..., 1]) / span0
+    rhs_last = (h[-1] ** 2 * delta[..., -2]
+                + (2.0 * span1 + h[-1]) * h[-2] * delta[..., -1]) / span1
+    rhs = jnp.concatenate([rhs_first[..., None], rhs_inner, rhs_last[..., None]], axis=-1)
+    slopes = jnp.linalg.solve(a, jnp.moveaxis(rhs, -1, 0).reshape(n, -1))
+    return jnp.moveaxis(slopes.reshape((n,) + rhs.shape[:-1]), 0, -1)
+
+
+@functools.partial(jax.jit, static_argnames=("derivative",))
+def spline_interpolate(x, y, xq, *, derivative: bool = False):
+    """Not-a-knot cubic spline through (x, y) at ``xq``; outside ``[x_0, x_{n-1}]`` the C1
+    linear continuation ``y_e + s_e (xq - x_e)`` with the spline's end slope ``s_e``.
+    With ``derivative=True`` returns ``(value, d value / d xq)``. Linear in ``y``."""
+    y = jnp.asarray(y, dtype=float)
+    return pchip_evaluate(x, y, spline_slopes(x, y), xq, derivative=derivative)
 
 
 # ---- blade-table rules ----------------------------------------------------------------------
@@ -104,7 +180,8 @@ def _tip_scaled(r, y, rq):
 
 
 _POSITIVE = ("P_D",)
-_SIGNED = ("skew_deg", "rake_D", "f_c")
+_SIGNED_SPLINE = ("skew_deg", "rake_D")     # linear in the data (exact AD at flat columns)
+_SIGNED_PCHIP = ("f_c",)
 FIELDS = ("c_D", "P_D", "skew_deg", "rake_D", "t_D", "f_c")
 
 
@@ -126,7 +203,9 @@ def interpolate_fields(table: BladeTable, r_R, fields: tuple[str, ...], *,
                 out[name] = _positive_extrapolated(r, y, rq)
         elif name in _POSITIVE:
             out[name] = _positive_extrapolated(r, y, rq)
-        elif name in _SIGNED:
+        elif name in _SIGNED_SPLINE:
+            out[name] = spline_interpolate(r, y, rq)
+        elif name in _SIGNED_PCHIP:
             out[name] = pchip_interpolate(r, y, rq)
         else:
             raise ValueError(f"unknown blade-table field {name!r} (known: {', '.join(FIELDS)})")
@@ -139,7 +218,8 @@ def interpolate_table(table: BladeTable, r_R, *, hub_radius_ratio, zero_tip_chor
     """The blade table evaluated at query radii ``r_R`` (array), as a new :class:`BladeTable`.
 
     Pure JAX (jitted; ``zero_tip_chord`` static), differentiable w.r.t. every table value and
-    the query radii. Rules (module docstring): pchip for every distribution; chord and
+    the query radii. Rules (module docstring): pchip for chord, thickness, pitch and camber,
+    the not-a-knot cubic spline (linear in the data) for skew and rake; chord and
     thickness as ``y / sqrt(1 - r/R)`` when ``zero_tip_chord`` (static bool; use
     :func:`has_zero_tip_chord` on a concrete table); C1 continuation outside the table -- used
     only between the hub (``hub_radius_ratio``) and the first station, or between the last
