@@ -73,7 +73,10 @@ def test_exact_matches_quadrature(name):
     tests the formulas, not the reference."""
     c = _rotated(SHAPES[name], 3)
     pts = _test_points(c, 4)
-    qs, qd = quadrature_influence(pts, c, subdivisions=12, order=12)
+    qs, _ = quadrature_influence(pts, c, subdivisions=12, order=12)
+    # the doublet is the solid angle of the TRUE contour: any surface through it, here the
+    # bilinear one (identical to the projected panel when the corners are coplanar)
+    _, qd = quadrature_influence(pts, c, subdivisions=12, order=12, surface="bilinear")
     es, ed = exact_jit(pts, c)
     assert np.max(np.abs(es - qs)) < 1e-11 * np.max(np.abs(qs))
     assert np.max(np.abs(ed - qd)) < 1e-11 * np.max(np.abs(qd))
@@ -87,26 +90,33 @@ def test_self_term_rectangle_closed_form():
     cen = c.mean(axis=0)
     s, d = inf.source_doublet_exact(cen, c)
     assert abs(float(s) - (2 * a * np.arcsinh(b / a) + 2 * b * np.arcsinh(a / b))) < 1e-13
-    assert float(d) == 0.0
+    assert abs(float(d)) < 1e-12
 
 
 @pytest.mark.parametrize("name", list(SHAPES))
 def test_limits_at_the_panel(name):
-    """D -> +-2 pi just above/below the centroid, 0 on it (PV) and in the plane outside;
-    S continuous across the panel (its z-derivative jumps by 4 pi, so at z = 1e-9 d the
-    change is ~1e-8)."""
+    """D jumps by +-2 pi from its value on the centroid (the principal value, 0 on a planar
+    panel) to just above/below it, and is 0 in the plane outside a planar panel; S continuous
+    across the panel (its z-derivative jumps by 4 pi, so at z = 1e-9 d the change is
+    ~1e-8)."""
     c = _rotated(SHAPES[name], 6)
     cen, n, dm, _, l, _ = _geom(c)
     h = 1e-9 * dm
     s0, d0 = inf.source_doublet_exact(cen, c)
     sp, dp = inf.source_doublet_exact(cen + h * n, c)
     sm, dm_ = inf.source_doublet_exact(cen - h * n, c)
-    assert float(d0) == 0.0
-    assert abs(float(dp) - TWO_PI) < 1e-6 and abs(float(dm_) + TWO_PI) < 1e-6
+    planar = name != "twisted"
+    if planar:      # 2 pi minus a sum of four atan2: rounding only
+        assert abs(float(d0)) < 1e-12
+    else:  # the fan of a twisted panel is a shallow cone at its apex: PV small, nonzero
+        assert abs(float(d0)) < 0.2
+    assert abs(float(dp) - float(d0) - TWO_PI) < 1e-6
+    assert abs(float(dm_) - float(d0) + TWO_PI) < 1e-6
     assert abs(float(sp) - float(s0)) < 1e-7 * float(s0)
     assert abs(float(sm) - float(s0)) < 1e-7 * float(s0)
     _, d_out = inf.source_doublet_exact(cen + 2.0 * dm * l, c)
-    assert float(d_out) == 0.0
+    if planar:
+        assert abs(float(d_out)) < 1e-14   # rounding of the (zero) corner heights
     # the self source term equals the limit of quadrature-free formula from slightly off-plane
     # and is positive and finite
     assert np.isfinite(float(s0)) and float(s0) > 0
@@ -202,18 +212,37 @@ def test_closed_cube_row_sums():
 
 
 def test_sphere_row_sums_and_blend():
-    """UV sphere (non-planar quads + triangle poles): row sums of D -> -2 pi up to the gaps
-    left by projecting non-planar panels (< 2e-2 at 8 x 16); blended vs all-exact matrices
-    agree within the far-field bounds (S 4e-4 relative, D 1e-3 absolute)."""
+    """UV sphere (non-planar quads + triangle poles), collocation at the area centroids: the
+    doublet is the solid angle of each TRUE contour and neighbours share edges, so the row
+    sums are -2 pi to rounding (1e-11; the projected flat panels left gaps of up to 2e-2
+    here); blended vs all-exact matrices agree within the far-field bounds (S 4e-4
+    relative, D 1e-3 absolute), self terms identical (both exact)."""
     c = _sphere()
-    x = np.asarray(inf.panel_geometry(c).centre)
+    x = np.asarray(inf.panel_geometry(c).area_centroid)
     near = inf.find_near_pairs(x, c)
     s, d = jax.jit(lambda p, q, nr: inf.influence_matrices(p, q, near=nr))(x, c, near)
     se, de = jax.jit(lambda p, q: inf.influence_matrices(p, q, near="exact"))(x, c)
-    assert np.max(np.abs(np.sum(de, axis=1) + TWO_PI)) < 2e-2
+    assert np.max(np.abs(np.sum(de, axis=1) + TWO_PI)) < 1e-11
     assert np.max(np.abs(s - se) / se) < 4e-4
     assert np.max(np.abs(d - de)) < 1e-3
-    assert np.max(np.abs(np.diag(np.asarray(d)))) < 1e-13  # self PV 0 (far - far rounding)
+    assert np.max(np.abs(np.diag(np.asarray(d)) - np.diag(np.asarray(de)))) < 1e-13
+
+
+def test_twisted_closed_body_row_sums():
+    """A closed body of strongly twisted quads (a cube grid with random node moves of 15 %
+    of the panel size): every doublet row sums to -2 pi to rounding (Gauss; the self term
+    is the principal value of the twisted fan), which the projected flat panels miss by
+    O(twist)."""
+    rng = np.random.default_rng(11)
+    c = _cube(5)
+    nodes, inverse = np.unique(c.reshape(-1, 3).round(12), axis=0, return_inverse=True)
+    nodes = nodes + 0.15 * 0.4 * rng.uniform(-1, 1, size=nodes.shape)
+    c = nodes[inverse.reshape(-1)].reshape(c.shape)
+    g = inf.panel_geometry(c)
+    assert float(jnp.max(jnp.abs(g.warp) / g.diameter)) > 0.02       # really twisted
+    x = np.asarray(g.area_centroid)
+    _, de = jax.jit(lambda p, q: inf.influence_matrices(p, q, near="exact"))(x, c)
+    assert np.max(np.abs(np.sum(de, axis=1) + TWO_PI)) < 1e-11
 
 
 def test_grouped_columns_and_doublet_matrix():

@@ -7,7 +7,7 @@ quadrilateral panel P with corners c0..c3 and a field point x:
 * doublet potential ``D(x, P) = int_P n.(x - q)/|x - q|^3 dS_q``, the signed solid angle
   subtended by P at x: -> +2 pi as x approaches the panel from the side ``n`` points to,
   -> -2 pi from the other side, 0 in the panel plane outside the panel, and the principal
-  value 0 ON the panel (the solver adds the 2 pi jump itself).
+  value ON the panel (0 when the panel is planar; the solver adds the 2 pi jump itself).
 
 Panel: ``n = (c2 - c0) x (c3 - c1) / |..|`` (architecture.md: points into the fluid); the
 reference point is the corner mean ``c``; non-planar corners are projected on the plane
@@ -20,12 +20,18 @@ Plotkin 2001 sec. 10.4), in local coordinates ``(x, y, z)`` of the field point, 
 ``(xi_k, eta_k, 0)``, ``u_k = xi_k - x``, ``v_k = eta_k - y``, ``r_k = |(u_k, v_k, z)|``,
 edge k from corner k to k+1 with length ``d_k``:
 
-* ``D = 2 [Omega_012/2 + Omega_023/2]``: the solid angle of the two triangles (c0 c1 c2) and
-  (c0 c2 c3) by van Oosterom & Strackee (1983, IEEE Trans. Biomed. Eng. 30):
+* ``D``: the solid angle of the TRUE (non-planar) contour c0 c1 c2 c3, as the sum over the
+  fan of four triangles (a, c_k, c_k+1) about the collocation point ``a`` (the projected
+  panel's area centroid), each by van Oosterom & Strackee (1983, IEEE Trans. Biomed. Eng. 30)
+  with one atan2. A constant doublet depends only on its contour, and neighbouring panels
+  share corners and straight edges, so a closed body's doublet rows sum to -2 pi exactly
+  however twisted its panels (:func:`_warped_doublet`). On a planar panel this equals the
+  flat panel's solid angle ``D_flat = 2 [Omega_012/2 + Omega_023/2]`` of the two triangles
+  (c0 c1 c2) and (c0 c2 c3), which the source formula below uses:
   ``tan(Omega/2) = 2 A_t z / (r_a r_b r_c + (r_a.r_b) r_c + (r_a.r_c) r_b + (r_b.r_c) r_a)``
   with ``A_t`` the signed triangle area; the two half angles are added as the argument of the
   product of the complex numbers ``den + i num`` (one atan2, exact since |Omega| <= 2 pi).
-* ``S = sum_k a_k L_k - z D`` with ``a_k = (u_k dv_k - v_k du_k)/d_k`` the signed in-plane
+* ``S = sum_k a_k L_k - z D_flat`` (source: the projected flat panel) with ``a_k = (u_k dv_k - v_k du_k)/d_k`` the signed in-plane
   distance from the projected field point to edge line k (> 0 inside) and
   ``L_k = int_edge ds/|x - q| = ln((r_k + r_k+1 + d_k)/(r_k + r_k+1 - d_k))``. This follows
   from the divergence theorem in the panel plane, ``div_2(rho/R) = 1/R + z^2/R^3``
@@ -137,7 +143,8 @@ class PanelGeometry:
     ``area_centroid`` (3-D), ``second_moments`` ``(..., 3)`` = (Q_ll, Q_lm, Q_mm) and
     ``third_moments`` ``(..., 4)`` = (O_lll, O_llm, O_lmm, O_mmm) about the area centroid
     (``Q_ab = int s_a s_b dS``, ``O_abc = int s_a s_b s_c dS``), ``diameter`` (largest
-    corner-to-corner distance).
+    corner-to-corner distance), ``warp`` the height ``h`` of corner 0 above the plane (the
+    corners sit at heights ``(h, -h, h, -h)``: the plane contains both diagonal directions).
     """
 
     centre: jax.Array
@@ -150,6 +157,7 @@ class PanelGeometry:
     second_moments: jax.Array
     third_moments: jax.Array
     diameter: jax.Array
+    warp: jax.Array
 
 
 def _polygon_moment(x, y, p, q):
@@ -214,6 +222,7 @@ def panel_geometry(corners) -> PanelGeometry:
         second_moments=jnp.stack([q_ll, q_lm, q_mm], axis=-1),
         third_moments=jnp.stack(third, axis=-1),
         diameter=diameter,
+        warp=jnp.sum(rel[..., 0, :] * normal, axis=-1),
     )
 
 
@@ -224,7 +233,8 @@ _NEAR_COLUMNS = (
     "c0", "c1", "c2", "l0", "l1", "l2", "m0", "m1", "m2", "n0", "n1", "n2",
     "xi0", "xi1", "xi2", "xi3", "eta0", "eta1", "eta2", "eta3",
     "d0", "d1", "d2", "d3", "inv_d0", "inv_d1", "inv_d2", "inv_d3", "a012", "a023",
-    "cx", "cy", "area", "qll", "qlm", "qmm", "olll", "ollm", "olmm", "ommm", "diam",
+    "cx", "cy", "area", "qll", "qlm", "qmm", "olll", "ollm", "olmm", "ommm", "diam", "warp",
+    "dself",
 )
 _MOMENT_COLUMNS = ("area", "qll", "qlm", "qmm", "olll", "ollm", "olmm", "ommm")
 
@@ -259,7 +269,36 @@ def _panel_table(geom: PanelGeometry) -> dict:
     for c, value in zip(_MOMENT_COLUMNS, _moments(geom), strict=True):
         t[c] = value
     t["diam"] = geom.diameter
+    t["warp"] = geom.warp
+    t["dself"] = _warped_self_term(t)
     return t
+
+
+def _warped_self_term(t):
+    """Principal value of the true contour's solid angle at the panel's own collocation
+    point (the fan apex a): the mean of its one-sided limits, ``Omega_+ - 2 pi``.
+
+    ``Omega_+`` is the limit from the side of the normal: the van Oosterom & Strackee form of
+    :func:`_warped_doublet` at ``x = a + eps n`` divided through by ``eps`` (exact as
+    eps -> 0): with ``b, c`` the corners relative to a, ``num = n.(b x c)``,
+    ``den = |b||c| - (n.b)|c| - (n.c)|b| + b.c``. It is exactly 0 on a flat panel; on a
+    twisted one it makes each row of the doublet matrix of a closed body sum to -2 pi.
+    """
+    h = t["warp"]
+    bx = [t[f"xi{k}"] - t["cx"] for k in range(4)]
+    by = [t[f"eta{k}"] - t["cy"] for k in range(4)]
+    bz = [h, -h, h, -h]
+    rb = [_safe_sqrt(bx[k] ** 2 + by[k] ** 2 + bz[k] ** 2) for k in range(4)]
+    total = 0.0
+    for k in range(4):
+        n = (k + 1) % 4
+        num = bx[k] * by[n] - by[k] * bx[n]
+        den = (rb[k] * rb[n] - bz[k] * rb[n] - bz[n] * rb[k]
+               + bx[k] * bx[n] + by[k] * by[n] + bz[k] * bz[n])
+        ok = (num != 0) | (den != 0)
+        total = total + jnp.where(ok, jnp.arctan2(jnp.where(ok, num, 0.0),
+                                                  jnp.where(ok, den, 1.0)), 0.0)
+    return 2.0 * total - TWO_PI
 
 
 def _local_coords(x0, x1, x2, t):
@@ -298,7 +337,8 @@ def _exact_from_table(x, y, z, t, plane_tol=PLANE_TOL):
         log_ratio = jnp.log(jnp.where(ok, (s + d) / jnp.where(ok, den, 1.0), 1.0))
         source = source + cross[k] * t[f"inv_d{k}"] * log_ratio
 
-    # solid angle of triangles (0,1,2) and (0,2,3), van Oosterom & Strackee
+    # Flat (projected) panel's solid angle: triangles (0,1,2) and (0,2,3), van Oosterom &
+    # Strackee; only the source formula uses it (S = sum a_k L_k - z D_flat).
     def dot(a, b):
         return u[a] * u[b] + v[a] * v[b] + z2
 
@@ -318,8 +358,44 @@ def _exact_from_table(x, y, z, t, plane_tol=PLANE_TOL):
     half = sign * (0.5 * math.pi) + jnp.arctan2(
         jnp.where(ang_ok, -sign * re, 1.0), jnp.where(ang_ok, sign * im, 1.0)
     )
-    doublet = jnp.where(ang_ok, 2.0 * half, 0.0)
-    return source - z * doublet, doublet
+    flat_doublet = jnp.where(ang_ok, 2.0 * half, 0.0)
+    doublet = _warped_doublet(x, y, z, u, v, t, on_panel)
+    return source - z * flat_doublet, doublet
+
+
+def _warped_doublet(x, y, z, u, v, t, on_panel):
+    """Solid angle of the TRUE (non-planar) panel contour, as the fan of four triangles
+    (a, c_k, c_k+1) about the collocation point a (the flat panel's area centroid).
+
+    A constant-strength doublet's potential depends on its bounding contour only, so
+    neighbouring panels, which share corners and straight edges, close exactly: the row sums
+    of the doublet matrix over a closed body are -2 pi to rounding however twisted the
+    panels (the projected flat panels of the plain formula leave gaps at their edges; on
+    skewed blade tips those gaps made row sums of -13.7 instead of -2 pi). The collocation
+    point is a vertex of its own fan; ON the panel the value is the principal value
+    :func:`_warped_self_term` (exactly 0 on a flat panel).
+    Corner heights above the projection plane are ``(h, -h, h, -h)`` (``t["warp"]``).
+    """
+    h = t["warp"]
+    zc = [h - z, -h - z, h - z, -h - z]               # corner heights relative to the point
+    ax, ay, az = t["cx"] - x, t["cy"] - y, -z        # apex (area centroid, in the plane)
+    ra = _safe_sqrt(ax * ax + ay * ay + az * az)
+    rk = [_safe_sqrt(u[k] * u[k] + v[k] * v[k] + zc[k] * zc[k]) for k in range(4)]
+    total = 0.0
+    for k in range(4):
+        n = (k + 1) % 4
+        bx, by, bz = u[k], v[k], zc[k]
+        cx, cy, cz = u[n], v[n], zc[n]
+        # -a . (b x c): positive for a point on the side the normal points to
+        num = -(ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz) + az * (bx * cy - by * cx))
+        den = (ra * rk[k] * rk[n] + (ax * bx + ay * by + az * bz) * rk[n]
+               + (ax * cx + ay * cy + az * cz) * rk[k] + (bx * cx + by * cy + bz * cz) * ra)
+        ok = ((num != 0) | (den != 0)) & ~on_panel
+        total = total + jnp.where(ok, jnp.arctan2(jnp.where(ok, num, 0.0),
+                                                  jnp.where(ok, den, 1.0)), 0.0)
+    return jnp.where(on_panel, t["dself"], 2.0 * total)
+
+
 
 
 def exact_influence(points, geom: PanelGeometry, *, plane_tol=PLANE_TOL):

@@ -22,9 +22,14 @@ def projected_corners(corners):
     return c - np.outer((c - centre) @ normal, normal), normal
 
 
-def quadrature_nodes(corners, *, subdivisions=16, order=10):
-    """Nodes ``(K, 3)``, weights ``(K,)`` (area elements) and normal of the projected panel."""
-    p, normal = projected_corners(corners)
+def quadrature_nodes(corners, *, subdivisions=16, order=10, surface="projected"):
+    """Nodes ``(K, 3)``, weights ``(K,)`` (area elements) and normal of the projected panel;
+    ``surface="bilinear"``: nodes on the true bilinear (hyperboloidal) surface through the
+    corners, and the normal ``(K, 3)`` of each node."""
+    if surface == "bilinear":
+        p = np.asarray(corners, np.float64)
+    else:
+        p, normal = projected_corners(corners)
     g, w = np.polynomial.legendre.leggauss(order)
     g = 0.5 * (g + 1.0)
     w = 0.5 * w
@@ -38,17 +43,23 @@ def quadrature_nodes(corners, *, subdivisions=16, order=10):
     nodes = shape @ p
     dq_ds = (1 - tt)[:, None] * (p[1] - p[0]) + tt[:, None] * (p[2] - p[3])
     dq_dt = (1 - ss)[:, None] * (p[3] - p[0]) + ss[:, None] * (p[2] - p[1])
-    jac = np.linalg.norm(np.cross(dq_ds, dq_dt), axis=1)
+    area_vec = np.cross(dq_ds, dq_dt)
+    jac = np.linalg.norm(area_vec, axis=1)
+    if surface == "bilinear":
+        normal = area_vec / jac[:, None]
     return nodes, wst * jac, normal
 
 
-def quadrature_influence(points, corners, *, subdivisions=16, order=10):
+def quadrature_influence(points, corners, *, subdivisions=16, order=10, surface="projected"):
     """``(S, D)`` at ``points (M, 3)`` of the projected panel ``corners (4, 3)`` by quadrature.
 
     ``S = int 1/|x - q| dS``, ``D = int n.(x - q)/|x - q|^3 dS`` (same definitions as
     :mod:`diffprop.bem.influence`). Not valid for points on or very near the panel.
+    ``surface="bilinear"`` integrates over the true bilinear surface through the corners
+    (whose doublet integral, a solid angle, depends on the contour only).
     """
-    nodes, weights, normal = quadrature_nodes(corners, subdivisions=subdivisions, order=order)
+    nodes, weights, normal = quadrature_nodes(corners, subdivisions=subdivisions, order=order,
+                                              surface=surface)
     pts = np.atleast_2d(np.asarray(points, np.float64))
     source = np.empty(len(pts))
     doublet = np.empty(len(pts))
@@ -57,5 +68,6 @@ def quadrature_influence(points, corners, *, subdivisions=16, order=10):
         rel = x[:, None, :] - nodes[None, :, :]
         r = np.sqrt(np.sum(rel * rel, axis=-1))
         source[start : start + 64] = (weights / r).sum(axis=1)
-        doublet[start : start + 64] = (weights * (rel @ normal) / r**3).sum(axis=1)
+        rel_n = rel @ normal if normal.ndim == 1 else np.sum(rel * normal[None], axis=-1)
+        doublet[start : start + 64] = (weights * rel_n / r**3).sum(axis=1)
     return source, doublet

@@ -64,6 +64,8 @@ class BemBody:
     wake_flip   the same for the wake grid (normals toward the back side)
     tip_closure pressure Kutta: the last strip (a closed tip) takes the elliptic tip loading
                 from its neighbour instead of equal pressure (see ``solve_flow``)
+    gauss_self_term  the patches form one closed surface: each doublet self term is set from
+                Gauss's identity so that every row of D sums to -2 pi (``assemble_body``)
     """
 
     patches: tuple
@@ -72,6 +74,7 @@ class BemBody:
     patch_flips: tuple = static_field(default=())
     wake_flip: bool = static_field(default=False)
     tip_closure: bool = static_field(default=False)
+    gauss_self_term: bool = static_field(default=True)
 
     def flip_of(self, k: int) -> bool:
         return bool(self.patch_flips[k]) if self.patch_flips else False
@@ -193,11 +196,24 @@ class BodyMatrices:
 
 
 def assemble_body(body: BemBody, near: NearLists) -> BodyMatrices:
-    """J-independent body matrices, summed over the Z blade copies."""
+    """J-independent body matrices, summed over the Z blade copies.
+
+    Self terms (``body.gauss_self_term``, default): a closed surface seen from a point on it
+    subtends -2 pi (Gauss), so D_ii = -2 pi - sum_{j != i} D_ij (Katz & Plotkin 2001
+    sec. 12.2 use the same identity as a check; Hess 1990 and many propeller codes as the
+    definition). The kernel's own principal value (``influence._warped_self_term``) is
+    exact for a regular panel but ill-conditioned on the slivers that the leading-edge
+    refinement makes (chordwise width 1e-5 c at the tip, where it returned -2 pi instead of
+    ~0); the identity also absorbs the far-field truncation error of the row (~5e-3).
+    """
     panels = body_panels(body)
     n = panels.areas.shape[0]
     s_sum, d_sum = influence.influence_matrices(
         panels.centroids, _copies(panels.corners, body.blades), near=near.body)
+    if body.gauss_self_term:
+        diag = jnp.diagonal(d_sum)
+        off_row_sum = jnp.sum(d_sum, axis=1) - diag
+        d_sum = d_sum + jnp.diag(-2.0 * jnp.pi - off_row_sum - diag)
     return BodyMatrices(dipole=2.0 * jnp.pi * jnp.eye(n) - d_sum, source=s_sum)
 
 
