@@ -31,8 +31,9 @@ edge k from corner k to k+1 with length ``d_k``:
   ``tan(Omega/2) = 2 A_t z / (r_a r_b r_c + (r_a.r_b) r_c + (r_a.r_c) r_b + (r_b.r_c) r_a)``
   with ``A_t`` the signed triangle area; the two half angles are added as the argument of the
   product of the complex numbers ``den + i num`` (one atan2, exact since |Omega| <= 2 pi).
-* ``S = sum_k a_k L_k - z D_flat`` (source: the projected flat panel) with ``a_k = (u_k dv_k - v_k du_k)/d_k`` the signed in-plane
-  distance from the projected field point to edge line k (> 0 inside) and
+* ``S = sum_k a_k L_k - z D_flat`` (source: the projected flat panel) with
+  ``a_k = (u_k dv_k - v_k du_k)/d_k`` the signed in-plane distance from the projected
+  field point to edge line k (> 0 inside) and
   ``L_k = int_edge ds/|x - q| = ln((r_k + r_k+1 + d_k)/(r_k + r_k+1 - d_k))``. This follows
   from the divergence theorem in the panel plane, ``div_2(rho/R) = 1/R + z^2/R^3``
   (Newman 1986 eq. 2.8 form). At the panel centroid it is the finite closed-form self term
