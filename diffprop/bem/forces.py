@@ -6,12 +6,16 @@ Pressure (paper eq. 8, with the sign convention of docs/architecture.md):
 Viscous correction (ITTC-style strip friction, Carlton 2007 ch. 6; the approach of PSF-2 and
 PROPAN): each blade panel carries a wall shear stress along the local surface flow
 
-    tau_i = 0.5 rho |V_i|^2 C_F(Re_s) (1 + k_s) V_i / |V_i|,
+    tau_i = 0.5 rho V_R(r)^2 C_F(Re_s) (1 + k_s) V_i / |V_i|,
     C_F = 0.075 / (log10 Re_s - 2)^2                      (ITTC-1957 line)
     k_s = 2 (t/c) + 60 (t/c)^4                           (Hoerner's section form factor)
 
 with Re_s = V_R(r) c(r) / nu the section Reynolds number (V_R^2 = V_A^2 + (2 pi n r)^2, the
-paper's eq. 7) of the strip. The hub carries no friction (in open water its drag is not part
+paper's eq. 7) of the strip. The magnitude uses the section's inflow speed V_R, not the local
+surface speed |V_i|: Hoerner's form factor is the ratio of a section's profile drag to the
+flat-plate friction at the SAME free-stream speed, so it already contains the supervelocities
+(scaling by |V_i|^2 as well counted them twice: +6 % in the friction torque of DTMB 4119
+at J = 0.833). The hub carries no friction (in open water its drag is not part
 of the blade thrust and behind the hull it belongs to the hull).
 Thrust toward -x (forward), torque the shaft torque (positive for a working propeller):
     T = -F_x,   Q = rotation * M_x,
@@ -38,11 +42,12 @@ def section_form_factor(thickness_chord_ratio):
     return 1.0 + 2.0 * tc + 60.0 * tc**4
 
 
-def friction_traction(velocity, density, friction_coefficient, form_factor):
-    """Wall shear stress vector on each panel, along the local flow (Pa)."""
+def friction_traction(velocity, density, friction_coefficient, form_factor, reference_speed):
+    """Wall shear stress vector on each panel (Pa): 0.5 rho V_R^2 C_F (1 + k) along the
+    local flow direction V / |V| (``reference_speed`` V_R per panel, m/s)."""
     speed = _safe_norm(velocity)
     unit = velocity / jnp.where(speed > 0, speed, 1.0)[..., None]
-    magnitude = 0.5 * density * speed**2 * friction_coefficient * form_factor
+    magnitude = 0.5 * density * reference_speed**2 * friction_coefficient * form_factor
     return magnitude[..., None] * unit
 
 

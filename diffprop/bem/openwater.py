@@ -201,7 +201,13 @@ def aligned_wake_pitch(model: OpenWaterModel, flow: solver.FlowSolution, advance
     va = advance_ratio * n * d
     r = model.strips.radius_m
     omega_r = 2.0 * jnp.pi * n * r
-    ut_disc = prop.blades * flow.wake_jump / (4.0 * jnp.pi * r)
+    # Prandtl's tip factor F (Glauert's form, undisturbed hydrodynamic pitch angle): the
+    # sheet itself moves with the circumferential-mean induced velocity divided by F
+    # (Goldstein), which stays finite where Gamma -> 0 at the tip (strip centres: r < R).
+    sin_phi = va / jnp.sqrt(va**2 + omega_r**2)
+    tip_f = prop.blades * (prop.radius_m - r) / (2.0 * r * sin_phi)
+    tip_factor = (2.0 / jnp.pi) * jnp.arccos(jnp.exp(-tip_f))
+    ut_disc = prop.blades * flow.wake_jump / (4.0 * jnp.pi * r * tip_factor)
 
     def pitch_for(ut):
         disc = 0.25 * va**2 + ut * (omega_r - ut)
@@ -259,13 +265,20 @@ _solve_with_wake = jax.jit(solve_with_wake,
                            static_argnames=("kutta", "tolerance", "max_iterations", "friction"))
 
 
+def section_speed(model: OpenWaterModel, advance_ratio, conditions: OpenWaterConditions):
+    """V_R(r) = sqrt(V_A^2 + (2 pi n r)^2) per strip (paper eq. 7), m/s."""
+    n, d = conditions.shaft_speed_rps, model.propeller.diameter_m
+    va = advance_ratio * n * d
+    return jnp.sqrt(va**2 + (2.0 * jnp.pi * n * model.strips.radius_m) ** 2)
+
+
 def section_reynolds(model: OpenWaterModel, advance_ratio, conditions: OpenWaterConditions):
     """Re_s = V_R(r) c(r) / nu per strip; with ``reynolds_07R`` nu is chosen so Re(0.7R) matches."""
     prop = model.propeller
     n, d = conditions.shaft_speed_rps, prop.diameter_m
     va = advance_ratio * n * d
     r, c = model.strips.radius_m, model.strips.chord_m
-    vr = jnp.sqrt(va**2 + (2.0 * jnp.pi * n * r) ** 2)
+    vr = section_speed(model, advance_ratio, conditions)
     if conditions.reynolds_07R is None:
         nu = conditions.kinematic_viscosity
     else:
@@ -288,7 +301,10 @@ def point_forces(model, flow, panels, advance_ratio, conditions, *, friction=Tru
         k = section_form_factor(model.strips.thickness_ratio)
         cf_panel = jnp.concatenate([jnp.tile(cf, nb.shape[0] - 1), jnp.zeros(n_total - n_blade)])
         k_panel = jnp.concatenate([jnp.tile(k, nb.shape[0] - 1), jnp.ones(n_total - n_blade)])
-        tau = friction_traction(flow.velocity, conditions.density_kg_m3, cf_panel, k_panel)
+        vr = section_speed(model, advance_ratio, conditions)
+        vr_panel = jnp.concatenate([jnp.tile(vr, nb.shape[0] - 1), jnp.zeros(n_total - n_blade)])
+        tau = friction_traction(flow.velocity, conditions.density_kg_m3, cf_panel, k_panel,
+                                vr_panel)
     else:
         tau = jnp.zeros_like(flow.velocity)
     return propeller_forces(
