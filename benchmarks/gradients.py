@@ -52,8 +52,8 @@ def main(argv=None) -> int:
                         hub_circumferential_panels=4) if args.quick else MeshOptions())
     settings = ow.SolverSettings(kutta="pressure", wake_pitch=args.wake)
     lo, hi = bounds(space)
-    # a seeded random admissible design: the base tables' flat skew/rake columns are where the
-    # pchip slope rule is not differentiable (docs/design.md)
+    # a seeded random admissible design (the base design is checked in
+    # tests/test_design_gradients.py)
     x = jnp.asarray(lo + (hi - lo) * np.random.default_rng(7).uniform(0.3, 0.7, lo.size))
     t = time.perf_counter()
     f = open_water_function(space, 0.833, mesh_options=mesh, settings=settings, x_ref=x,

@@ -1,0 +1,69 @@
+"""Mesh-convergence and tip-gridding study of the open-water solution (docs/bem.md).
+
+    python benchmarks/mesh_convergence.py [--case dtmb4119] [--meshes 20,16 40,32]
+        [--J 0.5,0.833] [--tip 1.0] [--json FILE]
+
+For each mesh (NC chordwise panels per side, MC radial) and each J: KT, 10 KQ (viscous and
+inviscid), eta and the convergence flags, pressure Kutta and aligned wake from the undisturbed
+pitch, Re(0.7R) from the case. Prints a table and writes JSON (a list of rows).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+import warnings
+
+import diffprop  # noqa: F401  (float64)
+from diffprop.bem import openwater as ow
+from diffprop.geometry.mesh import MeshOptions
+from diffprop.io.case import load_case
+from diffprop.io.openwater_case import load_openwater_case
+from diffprop.io.propeller import load_propeller
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--case", default="dtmb4119")
+    ap.add_argument("--meshes", nargs="+", default=["20,16", "30,16", "20,24", "40,32"])
+    ap.add_argument("--J", default="0.5,0.833")
+    ap.add_argument("--tip", nargs="+", type=float, default=[1.0])
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        case = load_case(args.case)
+        prop, owc = load_propeller(case), load_openwater_case(case)
+    rows = []
+    for spec in args.meshes:
+        nc, mc = (int(v) for v in spec.split(","))
+        for tip in args.tip:
+            t0 = time.perf_counter()
+            model = ow.prepare(prop, MeshOptions(chordwise_panels=nc, radial_panels=mc,
+                                                 tip_r_R=tip))
+            for j in (float(v) for v in args.J.split(",")):
+                p = ow.solve_point(model, j, owc.conditions, owc.settings)
+                f = p.forces
+                rows.append({
+                    "mesh": spec, "tip_r_R": tip, "key_panels": int(model.matrices.dipole.shape[0]),
+                    "J": j, "KT": float(f.thrust_coefficient),
+                    "10KQ": 10 * float(f.torque_coefficient), "eta": float(f.efficiency),
+                    "KT_inviscid": float(f.thrust_coefficient_inviscid),
+                    "10KQ_inviscid": 10 * float(f.torque_coefficient_inviscid),
+                    "kutta_converged": bool(p.flow.kutta_converged),
+                    "wake_converged": bool(p.wake_converged),
+                    "seconds": time.perf_counter() - t0,
+                })
+                r = rows[-1]
+                print(f"{r['mesh']:>6s} tip {tip:.3f} N {r['key_panels']:5d} J {j:.3f} "
+                      f"KT {r['KT']:.4f} 10KQ {r['10KQ']:.4f} KT_inv {r['KT_inviscid']:.4f} "
+                      f"10KQ_inv {r['10KQ_inviscid']:.4f} kutta {r['kutta_converged']} "
+                      f"wake {r['wake_converged']}", flush=True)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(rows, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()
