@@ -293,9 +293,9 @@ def station_offsets(space: DesignSpace, x) -> dict:
 def offsets_at(space: DesignSpace, x, r_R) -> dict:
     """{family: s(r)} at arbitrary **concrete** radii ``r_R`` (r/R in [hub, 1]); linear in x.
 
-    The smooth B-spline offset itself, not its pchip interpolation through the table stations
-    (see docs/design.md, "pchip is not differentiable at flat data"): a blade builder that
-    interpolates the base table and adds these offsets at its node radii is smooth in x.
+    The smooth B-spline offset itself, not its radial interpolation through the table
+    stations (pchip for chord, pitch, camber; a linear spline for skew and rake, see
+    docs/design.md).
     """
     r = np.asarray(r_R, dtype=float)
     lo = space.knots[0][0] if space.knots else 0.0
