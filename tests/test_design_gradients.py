@@ -37,11 +37,13 @@ def _space():
     return make_design_space(prop, ("pitch", "skew", "chord", "camber"), control_points=3)
 
 
-def _directional_check(settings, j, seed, rtol):
+def _directional_check(settings, j, seed, rtol, base=False):
     space = _space()
     lo, hi = bounds(space)
     rng = np.random.default_rng(seed)
     x = jnp.asarray(lo + (hi - lo) * rng.uniform(0.3, 0.7, lo.size))   # random admissible
+    if base:
+        x = jnp.zeros_like(x)               # the base design: DTMB 4119's zero skew and rake
     f = open_water_function(space, j, mesh_options=MESH, settings=settings, x_ref=x,
                             conditions=ow.OpenWaterConditions(reynolds_07R=1e6))
     u = rng.normal(size=lo.size)
@@ -65,6 +67,14 @@ def test_gradient_pressure_kutta_random_design():
     within 1e-5 relative (measured ~1e-7)."""
     _directional_check(ow.SolverSettings(kutta="pressure", wake_pitch="undisturbed"), 0.7,
                        seed=7, rtol=1e-5)
+
+
+def test_gradient_at_the_base_design():
+    """The unmodified DTMB 4119 (x = 0: zero skew and rake columns, which the radial spline
+    interpolates linearly in the data) at the design J = 0.833: AD vs central FD along a random
+    direction within 1e-5 (under pchip the skew part was off by ~5e-2 here)."""
+    _directional_check(ow.SolverSettings(kutta="pressure", wake_pitch="undisturbed"), 0.833,
+                       seed=5, rtol=1e-5, base=True)
 
 
 @pytest.mark.slow

@@ -115,9 +115,8 @@ def test_grad_matches_central_differences_at_random_designs(case, scalar):
     Tolerance: 1e-8 relative to the largest gradient component (every component is compared
     against that scale).
 
-    x = 0 is left out for the pchip scalar: pchip is not differentiable where the tabulated
-    secants vanish (DTMB 4119's zero skew and rake columns, see docs/design.md); AD and FD
-    differ there by ~1 %, a property of the interpolant, not of this parameterisation.
+    x = 0 (DTMB 4119's flat skew and rake columns) is checked through the whole solver in
+    tests/test_design_gradients.py::test_gradient_at_the_base_design.
     """
     prop = _propeller(case)
     space = make_design_space(prop, FAMILIES)
