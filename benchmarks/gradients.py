@@ -35,6 +35,8 @@ from diffprop.geometry.mesh import MeshOptions
 from diffprop.io.case import load_case
 from diffprop.io.propeller import load_propeller
 
+REPEATS = 5      # timed calls of the forward and the gradient (best one reported)
+
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -62,18 +64,22 @@ def main(argv=None) -> int:
     eta = lambda x: f(x)["eta"]
     grad = jax.grad(eta)
 
-    t = time.perf_counter()
-    jax.block_until_ready(eta(x))
-    fwd_first = time.perf_counter() - t
-    t = time.perf_counter()
-    jax.block_until_ready(eta(x))
-    fwd = time.perf_counter() - t
-    t = time.perf_counter()
-    jax.block_until_ready(grad(x))
-    grad_first = time.perf_counter() - t
-    t = time.perf_counter()
-    g = np.asarray(jax.block_until_ready(grad(x)))
-    grad_s = time.perf_counter() - t
+    def timed(fn):
+        """(first call, best of REPEATS later calls) in seconds, and the result: a single
+        timed call varied by up to 2x on the shared box."""
+        t = time.perf_counter()
+        jax.block_until_ready(fn(x))
+        first = time.perf_counter() - t
+        best = np.inf
+        for _ in range(REPEATS):
+            t = time.perf_counter()
+            out = jax.block_until_ready(fn(x))
+            best = min(best, time.perf_counter() - t)
+        return first, best, out
+
+    fwd_first, fwd, _ = timed(eta)
+    grad_first, grad_s, g = timed(grad)
+    g = np.asarray(g)
 
     n = x.size
     t = time.perf_counter()
@@ -89,6 +95,7 @@ def main(argv=None) -> int:
         "mesh": "coarse 10x8" if args.quick else "default", "variables": int(n),
         "wake_pitch": args.wake, "setup_seconds": setup_s,
         "forward_compile_seconds": fwd_first - fwd, "gradient_compile_seconds": grad_first - grad_s,
+        "timing": f"best of {REPEATS} calls",
         "forward_seconds": fwd, "gradient_seconds": grad_s,
         "grad_over_forward": grad_s / fwd, "fd_seconds": fd_s, "fd_over_ad": fd_s / grad_s,
         "max_rel_error": float(rel.max()),

@@ -29,17 +29,23 @@ def _safe_sqrt(u):
     return jnp.where(ok, jnp.sqrt(jnp.where(ok, u, 1.0)), 0.0)
 
 
+def secants(x, y):
+    """``(x, y, h, delta)``: float arrays, interval widths and secant slopes (batched over the
+    leading axes of ``y``); the common start of every slope rule."""
+    x = jnp.asarray(x, dtype=float)
+    y = jnp.asarray(y, dtype=float)
+    h = jnp.diff(x)
+    return x, y, h, jnp.diff(y, axis=-1) / h
+
+
 def pchip_slopes(x, y):
     """Fritsch-Carlson/Butland slopes ``d_k`` at the stations (see module docstring).
 
     ``x`` strictly increasing, shape (n,), n >= 2; ``y`` shape (n,) or (..., n) (batched over
     leading axes). Returns slopes of the same shape as ``y``.
     """
-    x = jnp.asarray(x, dtype=float)
-    y = jnp.asarray(y, dtype=float)
+    x, y, h, delta = secants(x, y)
     n = x.shape[-1]
-    h = jnp.diff(x)
-    delta = jnp.diff(y, axis=-1) / h
     if n == 2:
         return jnp.concatenate([delta, delta], axis=-1)
     d_prev, d_next = delta[..., :-1], delta[..., 1:]

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 from jax.scipy.special import logsumexp
 
 from diffprop._pytree import pytree_dataclass
+from diffprop.bem.kinematics import section_speed_squared
 from diffprop.fluid.constants import GRAVITY_M_S2
 
 
@@ -33,21 +34,17 @@ def smooth_minimum(values, axis=-1, sharpness: float = 200.0):
     return -logsumexp(-sharpness * values, axis=axis) / sharpness
 
 
-def _section_speed_squared(strip_radius_m, axial_speed, shaft_speed_rps):
-    """V_R^2 = V_A^2 + (2 pi n r)^2 (paper eq. 7)."""
-    return axial_speed**2 + (2.0 * jnp.pi * shaft_speed_rps * strip_radius_m) ** 2
-
 
 def section_pressure_coefficient(pressure_grid, strip_radius_m, axial_speed, shaft_speed_rps,
                                  density):
     """Cp = (p - p0) / (0.5 rho V_R^2) on a (2NC, MC) blade grid."""
-    vr2 = _section_speed_squared(strip_radius_m, axial_speed, shaft_speed_rps)
+    vr2 = section_speed_squared(strip_radius_m, axial_speed, shaft_speed_rps)
     return pressure_grid / (0.5 * density * vr2)[None, :]
 
 
 def local_cavitation_number(conditions: CavitationConditions, strip_radius_m, axial_speed,
                             shaft_speed_rps, density):
-    vr2 = _section_speed_squared(strip_radius_m, axial_speed, shaft_speed_rps)
+    vr2 = section_speed_squared(strip_radius_m, axial_speed, shaft_speed_rps)
     static = (conditions.atmospheric_pressure_Pa
               + density * GRAVITY_M_S2 * (conditions.shaft_depth_m - strip_radius_m)
               - conditions.vapour_pressure_Pa)

@@ -403,7 +403,8 @@ def exact_influence(points, geom: PanelGeometry, *, plane_tol=PLANE_TOL):
     """Exact ``(S, D)`` of panels ``geom`` at ``points (..., 3)`` (broadcasting leading axes).
 
     Self-influence (point on the panel within ``plane_tol * diameter`` of its plane): the
-    finite source integral and the doublet principal value 0.
+    finite source integral and the doublet principal value (0 on a planar panel,
+    :func:`_warped_self_term`).
     """
     p = jnp.asarray(points, jnp.float64)
     t = _panel_table(geom)
@@ -655,17 +656,19 @@ def _flat_soa(soa):
     return (l0, l1, l2, lc, m0, m1, m2, mc, n0, n1, n2, nc, *mom, floor)
 
 
-def _far_pairs_forward(points, flat):
+def _far_local(points, flat):
+    """Field points (B, 3) in every panel's frame about its area centroid: (rl, rm, z) (B, P)."""
     (l0, l1, l2, lc, m0, m1, m2, mc, n0, n1, n2, nc) = flat[:12]
-    mom = flat[12:20]
-    floor = flat[20]
     x0 = points[:, 0:1]
     x1 = points[:, 1:2]
     x2 = points[:, 2:3]
-    rl = x0 * l0 + x1 * l1 + x2 * l2 - lc
-    rm = x0 * m0 + x1 * m1 + x2 * m2 - mc
-    z = x0 * n0 + x1 * n1 + x2 * n2 - nc
-    return _far_from_local(rl, rm, z, mom, floor)
+    return (x0 * l0 + x1 * l1 + x2 * l2 - lc, x0 * m0 + x1 * m1 + x2 * m2 - mc,
+            x0 * n0 + x1 * n1 + x2 * n2 - nc)
+
+
+def _far_pairs_forward(points, flat):
+    rl, rm, z = _far_local(points, flat)
+    return _far_from_local(rl, rm, z, flat[12:20], flat[20])
 
 
 #: the far and near passes carry hand-written VJPs (fast reverse mode); forward mode
@@ -710,12 +713,7 @@ def _far_pairs_bwd(res, cotangents):
     (l0, l1, l2, lc, m0, m1, m2, mc, n0, n1, n2, nc) = flat[:12]
     area, q_ll, q_lm, q_mm, o_lll, o_llm, o_lmm, o_mmm = flat[12:20]
     floor = flat[20]
-    x0 = points[:, 0:1]
-    x1 = points[:, 1:2]
-    x2 = points[:, 2:3]
-    rl = x0 * l0 + x1 * l1 + x2 * l2 - lc
-    rm = x0 * m0 + x1 * m1 + x2 * m2 - mc
-    z = x0 * n0 + x1 * n1 + x2 * n2 - nc
+    rl, rm, z = _far_local(points, flat)
     raw = rl * rl + rm * rm + z * z
     clamped = raw < floor
     inv_r = fast_rsqrt(jnp.maximum(raw, floor))

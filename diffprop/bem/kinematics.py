@@ -30,6 +30,11 @@ def inflow_velocity(points, axial_speed_m_s, shaft_speed_rps, rotation: int):
     return axial - jnp.cross(jnp.broadcast_to(omega, points.shape), points)
 
 
+def section_speed_squared(radius_m, axial_speed_m_s, shaft_speed_rps):
+    """V_R^2 = V_A^2 + (2 pi n r)^2, the section inflow speed squared (paper eq. 7), m^2/s^2."""
+    return axial_speed_m_s**2 + (2.0 * jnp.pi * shaft_speed_rps * radius_m) ** 2
+
+
 def rotation_about_x(angle):
     """3x3 rotation matrix by ``angle`` (rad) about +x (y toward z)."""
     c, s = jnp.cos(angle), jnp.sin(angle)

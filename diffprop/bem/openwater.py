@@ -38,7 +38,7 @@ from diffprop.bem.forces import (
     section_form_factor,
     strip_friction_coefficient,
 )
-from diffprop.bem.kinematics import inflow_velocity
+from diffprop.bem.kinematics import inflow_velocity, section_speed_squared
 from diffprop.geometry import mesh as mesh_mod
 from diffprop.geometry import wake as wake_mod
 from diffprop.geometry.panels import safe_norm
@@ -204,9 +204,11 @@ def aligned_wake_pitch(model: OpenWaterModel, flow: solver.FlowSolution, advance
     # Prandtl's tip factor F (Glauert's form, undisturbed hydrodynamic pitch angle): the
     # sheet itself moves with the circumferential-mean induced velocity divided by F
     # (Goldstein), which stays finite where Gamma -> 0 at the tip (strip centres: r < R).
+    # At V_A = 0 (bollard) sin phi = 0 and F = 1: double-where keeps the gradient finite.
     sin_phi = va / jnp.sqrt(va**2 + omega_r**2)
-    tip_f = prop.blades * (prop.radius_m - r) / (2.0 * r * sin_phi)
-    tip_factor = (2.0 / jnp.pi) * jnp.arccos(jnp.exp(-tip_f))
+    moving = sin_phi > 0
+    tip_f = prop.blades * (prop.radius_m - r) / (2.0 * r * jnp.where(moving, sin_phi, 1.0))
+    tip_factor = jnp.where(moving, (2.0 / jnp.pi) * jnp.arccos(jnp.exp(-tip_f)), 1.0)
     ut_disc = prop.blades * flow.wake_jump / (4.0 * jnp.pi * r * tip_factor)
 
     def pitch_for(ut):
@@ -265,27 +267,28 @@ _solve_with_wake = jax.jit(solve_with_wake,
                            static_argnames=("kutta", "tolerance", "max_iterations", "friction"))
 
 
-def section_speed(model: OpenWaterModel, advance_ratio, conditions: OpenWaterConditions):
-    """V_R(r) = sqrt(V_A^2 + (2 pi n r)^2) per strip (paper eq. 7), m/s."""
-    n, d = conditions.shaft_speed_rps, model.propeller.diameter_m
-    va = advance_ratio * n * d
-    return jnp.sqrt(va**2 + (2.0 * jnp.pi * n * model.strips.radius_m) ** 2)
+def section_speed(model: OpenWaterModel, advance_ratio, conditions: OpenWaterConditions,
+                  radius_m=None):
+    """V_R(r) = sqrt(V_A^2 + (2 pi n r)^2) (paper eq. 7), m/s, per strip (default) or at
+    ``radius_m``."""
+    n = conditions.shaft_speed_rps
+    va = advance_ratio * n * model.propeller.diameter_m
+    r = model.strips.radius_m if radius_m is None else radius_m
+    return jnp.sqrt(section_speed_squared(r, va, n))
 
 
-def section_reynolds(model: OpenWaterModel, advance_ratio, conditions: OpenWaterConditions):
-    """Re_s = V_R(r) c(r) / nu per strip; with ``reynolds_07R`` nu is chosen so Re(0.7R) matches."""
-    prop = model.propeller
-    n, d = conditions.shaft_speed_rps, prop.diameter_m
-    va = advance_ratio * n * d
+def section_reynolds(model: OpenWaterModel, advance_ratio, conditions: OpenWaterConditions,
+                     speed=None):
+    """Re_s = V_R(r) c(r) / nu per strip; with ``reynolds_07R`` nu is chosen so Re(0.7R) matches.
+    ``speed``: the strips' V_R if already computed."""
     r, c = model.strips.radius_m, model.strips.chord_m
-    vr = section_speed(model, advance_ratio, conditions)
+    vr = section_speed(model, advance_ratio, conditions) if speed is None else speed
     if conditions.reynolds_07R is None:
         nu = conditions.kinematic_viscosity
     else:
-        r07 = 0.7 * prop.radius_m
-        c07 = jnp.interp(r07, r, c)
-        vr07 = jnp.sqrt(va**2 + (2.0 * jnp.pi * n * r07) ** 2)
-        nu = vr07 * c07 / conditions.reynolds_07R
+        r07 = 0.7 * model.propeller.radius_m
+        vr07 = section_speed(model, advance_ratio, conditions, radius_m=r07)
+        nu = vr07 * jnp.interp(r07, r, c) / conditions.reynolds_07R
     return vr * c / nu
 
 
@@ -296,12 +299,11 @@ def point_forces(model, flow, panels, advance_ratio, conditions, *, friction=Tru
     n_total = panels.areas.shape[0]
     mask = (jnp.arange(n_total) < n_blade).astype(float)
     if friction:
-        re = section_reynolds(model, advance_ratio, conditions)
-        cf = strip_friction_coefficient(re)
+        vr = section_speed(model, advance_ratio, conditions)
+        cf = strip_friction_coefficient(section_reynolds(model, advance_ratio, conditions, vr))
         k = section_form_factor(model.strips.thickness_ratio)
         cf_panel = jnp.concatenate([jnp.tile(cf, nb.shape[0] - 1), jnp.zeros(n_total - n_blade)])
         k_panel = jnp.concatenate([jnp.tile(k, nb.shape[0] - 1), jnp.ones(n_total - n_blade)])
-        vr = section_speed(model, advance_ratio, conditions)
         vr_panel = jnp.concatenate([jnp.tile(vr, nb.shape[0] - 1), jnp.zeros(n_total - n_blade)])
         tau = friction_traction(flow.velocity, conditions.density_kg_m3, cf_panel, k_panel,
                                 vr_panel)
@@ -328,13 +330,13 @@ def solve_point(model: OpenWaterModel, advance_ratio: float,
               max_iterations=settings.kutta_max_iterations, friction=settings.friction)
     converged, it = True, 0
     while True:
-        wake_nodes = wake_nodes_for(model, pitch)
+        wake_nodes = _wake_nodes_jit(model, pitch)
         near_w = _wake_near(model, wake_nodes)
         flow, forces = _solve_with_wake(model, wake_nodes, near_w, j, conditions, **kw)
         if settings.wake_pitch != "aligned":
             break
-        new = aligned_wake_pitch(model, flow, j, conditions.shaft_speed_rps,
-                                 settings.wake_pitch_floor)
+        new = _aligned_wake_pitch_jit(model, flow, j, conditions.shaft_speed_rps,
+                                      settings.wake_pitch_floor)
         change = float(jnp.max(jnp.abs(new - pitch)) / jnp.max(jnp.abs(pitch)))
         it += 1
         if change < settings.alignment_tolerance:
@@ -350,6 +352,11 @@ def solve_point(model: OpenWaterModel, advance_ratio: float,
     return OpenWaterPoint(j, forces, flow, pitch, circ, model.strips.radius_m,
                           jnp.asarray(converged), jnp.asarray(it), wake_nodes)
 
+
+# the per-iteration helpers of the alignment loop, compiled once (op-by-op they cost about 9 ms
+# of the ~80 ms of an iteration on the default mesh, where the numpy pair search dominates)
+_wake_nodes_jit = jax.jit(wake_nodes_for)
+_aligned_wake_pitch_jit = jax.jit(aligned_wake_pitch)
 
 _WAKE_LIST_SIZES: dict = {}
 

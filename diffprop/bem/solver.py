@@ -210,10 +210,8 @@ def assemble_body(body: BemBody, near: NearLists) -> BodyMatrices:
     n = panels.areas.shape[0]
     s_sum, d_sum = influence.influence_matrices(
         panels.centroids, _copies(panels.corners, body.blades), near=near.body)
-    if body.gauss_self_term:
-        diag = jnp.diagonal(d_sum)
-        off_row_sum = jnp.sum(d_sum, axis=1) - diag
-        d_sum = d_sum + jnp.diag(-2.0 * jnp.pi - off_row_sum - diag)
+    if body.gauss_self_term:        # shift each diagonal entry by its row's excess over -2 pi
+        d_sum = d_sum - jnp.diag(jnp.sum(d_sum, axis=1) + 2.0 * jnp.pi)
     return BodyMatrices(dipole=2.0 * jnp.pi * jnp.eye(n) - d_sum, source=s_sum)
 
 

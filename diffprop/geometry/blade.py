@@ -47,8 +47,42 @@ __all__ = [
     "blade_nodes",
 ]
 
-CHORDWISE_SPACINGS = ("cosine", "cosine-le", "uniform")
-RADIAL_SPACINGS = ("cosine", "half-cosine", "uniform")
+def _cosine(k):
+    return 0.5 * (1.0 - np.cos(np.pi * k))
+
+
+_CHORDWISE_RULES = {
+    "cosine": _cosine,
+    # cosine in u = k^2: the first node at x ~ (pi / NC^2)^2 / 4, a fraction of the
+    # leading-edge radius, so the suction peak is resolved (docs/bem.md)
+    "cosine-le": lambda k: _cosine(k**2),
+    "uniform": lambda k: k,
+}
+_RADIAL_RULES = {
+    "cosine": _cosine,
+    "half-cosine": lambda k: np.sin(0.5 * np.pi * k),
+    "uniform": lambda k: k,
+}
+CHORDWISE_SPACINGS = tuple(_CHORDWISE_RULES)
+RADIAL_SPACINGS = tuple(_RADIAL_RULES)
+
+
+def _stations(n_panels: int, spacing, rules: dict, what: str, count: str) -> np.ndarray:
+    """Fractions 0 .. 1 of the n_panels + 1 nodes from a named rule of ``rules`` (k = i / n,
+    ends set exactly) or a user sequence (strictly increasing from 0 to 1)."""
+    if isinstance(spacing, str):
+        if spacing not in rules:
+            raise ValueError(f"{what} spacing {spacing!r} must be one of {tuple(rules)}"
+                             " or a sequence")
+        x = np.array(rules[spacing](np.arange(n_panels + 1) / n_panels), dtype=float)
+        x[0], x[-1] = 0.0, 1.0
+        return x
+    x = np.asarray(spacing, dtype=float)
+    if (x.ndim != 1 or x.size != n_panels + 1 or x[0] != 0.0 or x[-1] != 1.0
+            or np.any(np.diff(x) <= 0.0)):
+        raise ValueError(f"{what} spacing sequence must have {count} + 1 values increasing"
+                         " 0 .. 1")
+    return x
 
 
 def chordwise_stations(n_panels: int, spacing="cosine") -> np.ndarray:
@@ -58,26 +92,7 @@ def chordwise_stations(n_panels: int, spacing="cosine") -> np.ndarray:
     ``x = (1 - cos(pi (k / NC)^2)) / 2`` (much finer at the leading edge); ``"uniform"``; or a
     user sequence (strictly increasing from 0 to 1).
     """
-    if isinstance(spacing, str):
-        k = np.arange(n_panels + 1) / n_panels
-        if spacing == "cosine":
-            x = 0.5 * (1.0 - np.cos(np.pi * k))
-        elif spacing == "cosine-le":
-            # cosine in u = k^2: the first node at x ~ (pi / NC^2)^2 / 4, a fraction of the
-            # leading-edge radius, so the suction peak is resolved (docs/bem.md)
-            x = 0.5 * (1.0 - np.cos(np.pi * k**2))
-        elif spacing == "uniform":
-            x = k
-        else:
-            raise ValueError(f"chordwise spacing {spacing!r} must be one of {CHORDWISE_SPACINGS}"
-                             " or a sequence")
-        x[0], x[-1] = 0.0, 1.0
-        return x
-    x = np.asarray(spacing, dtype=float)
-    if (x.ndim != 1 or x.size != n_panels + 1 or x[0] != 0.0 or x[-1] != 1.0
-            or np.any(np.diff(x) <= 0.0)):
-        raise ValueError("chordwise spacing sequence must have NC + 1 values increasing 0 .. 1")
-    return x
+    return _stations(n_panels, spacing, _CHORDWISE_RULES, "chordwise", "NC")
 
 
 def radial_stations(n_panels: int, spacing="cosine") -> np.ndarray:
@@ -86,24 +101,7 @@ def radial_stations(n_panels: int, spacing="cosine") -> np.ndarray:
     ``"cosine"``: ``(1 - cos(pi k / MC)) / 2``, refined toward root and tip; ``"half-cosine"``:
     ``sin(pi k / (2 MC))``, refined toward the tip only; ``"uniform"``; or a user sequence.
     """
-    if isinstance(spacing, str):
-        k = np.arange(n_panels + 1) / n_panels
-        if spacing == "cosine":
-            s = 0.5 * (1.0 - np.cos(np.pi * k))
-        elif spacing == "half-cosine":
-            s = np.sin(0.5 * np.pi * k)
-        elif spacing == "uniform":
-            s = k
-        else:
-            raise ValueError(f"radial spacing {spacing!r} must be one of {RADIAL_SPACINGS}"
-                             " or a sequence")
-        s[0], s[-1] = 0.0, 1.0
-        return s
-    s = np.asarray(spacing, dtype=float)
-    if (s.ndim != 1 or s.size != n_panels + 1 or s[0] != 0.0 or s[-1] != 1.0
-            or np.any(np.diff(s) <= 0.0)):
-        raise ValueError("radial spacing sequence must have MC + 1 values increasing 0 .. 1")
-    return s
+    return _stations(n_panels, spacing, _RADIAL_RULES, "radial", "MC")
 
 
 def node_radii_R(hub_radius_ratio, tip_r_R: float, fractions: np.ndarray):

@@ -81,6 +81,7 @@ from diffprop._pchip import (  # noqa: F401  (re-exported: radial.pchip_*)
     pchip_evaluate,
     pchip_interpolate,
     pchip_slopes,
+    secants,
 )
 from diffprop.geometry.propeller import BladeTable
 
@@ -106,11 +107,8 @@ def spline_slopes(x, y):
     leading axes). Linear in ``y``: ``s = A(x)^{-1} b(x) y``, solved densely (n ~ 10-20).
     n = 3 gives the interpolating parabola, n = 2 the line (as scipy's ``CubicSpline``).
     """
-    x = jnp.asarray(x, dtype=float)
-    y = jnp.asarray(y, dtype=float)
+    x, y, h, delta = secants(x, y)
     n = x.shape[-1]
-    h = jnp.diff(x)
-    delta = jnp.diff(y, axis=-1) / h
     if n == 2:
         return jnp.concatenate([delta, delta], axis=-1)
     if n == 3:
