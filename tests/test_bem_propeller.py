@@ -136,3 +136,22 @@ def test_dtmb4119_open_water_curve(dtmb):
         k = int(np.argmin(np.abs(cols["J"] - j)))
         assert abs(kt - cols["KT"][k]) < max(0.07 * cols["KT"][k], 0.005)
         assert abs(10 * kq - cols["10KQ"][k]) < max(0.12 * cols["10KQ"][k], 0.005)
+
+
+def test_aligned_wake_pitch_gradient_finite_at_bollard(dtmb, coarse_model):
+    """At V_A = 0 the Prandtl tip factor's sin(phi) vanishes; the double-where keeps F = 1
+    and the derivative of the aligned pitch with respect to J finite (no NaN at J = 0)."""
+    import jax
+    import jax.numpy as jnp
+
+    _, owc = dtmb
+    p = ow.solve_point(coarse_model, 0.02, owc.conditions,
+                       ow.SolverSettings(wake_pitch="undisturbed"))
+
+    def mean_pitch(j):
+        return jnp.mean(ow.aligned_wake_pitch(coarse_model, p.flow, j,
+                                              owc.conditions.shaft_speed_rps, 0.5))
+
+    for j in (0.0, 0.02):
+        value, slope = jax.value_and_grad(mean_pitch)(jnp.asarray(j))
+        assert np.isfinite(float(value)) and np.isfinite(float(slope)), (j, value, slope)
