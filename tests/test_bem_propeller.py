@@ -89,8 +89,8 @@ def design_point(dtmb):
 def test_dtmb4119_design_point_against_experiment(design_point):
     """DTMB 4119 at J = 0.833, default mesh, pressure Kutta, aligned wake, strip friction at
     Re(0.7R) = 1e6. Measured: KT = 0.150 (OpenProp set, rounded to 0.005) or 0.146 (Jessup),
-    10 KQ = 0.280, eta 0.71. Achieved (docs/bem.md, 2026-12-13): KT 0.1558 (+3.9 % of 0.150),
-    10 KQ 0.3068 (+9.6 %), eta 0.673 (-5.2 %). The issue's targets (3 % KT, 4 % KQ, 3 % eta)
+    10 KQ = 0.280, eta 0.71. Achieved (docs/bem.md, 2026-12-13): KT 0.1561 (+4.1 % of 0.150),
+    10 KQ 0.3053 (+9.0 %), eta 0.678 (-4.5 %). The issue's targets (3 % KT, 4 % KQ, 3 % eta)
     are NOT met for KQ and eta (KT is +1.6 % on the 2x finer mesh); the tolerances below are
     the achieved state plus about one point, a guard against regressions."""
     _, p = design_point
@@ -124,9 +124,9 @@ def test_dtmb4119_circulation_against_experiment(design_point, dtmb):
 @pytest.mark.slow
 def test_dtmb4119_open_water_curve(dtmb):
     """The whole measured curve 0.5 <= J <= 0.9 at the default mesh, a regression guard of the
-    achieved accuracy (docs/bem.md, 2026-12-13: KT +1.0 .. +5.5 %, 10KQ -2.0 .. +10.7 %):
+    achieved accuracy (docs/bem.md, 2026-12-13: KT +1.2 .. +5.4 %, 10KQ -2.6 .. +10.0 %):
     KT within 7 %, 10KQ within 12 %. The issue's 4 % target is met by KT at 0.7 <= J <= 0.9
-    only (+5.5 % at J = 0.5) and by 10KQ at J = 0.5 only."""
+    only (+5.4 % at J = 0.5) and by 10KQ at J = 0.5 and 0.7 only."""
     prop, owc = dtmb
     path = load_case("dtmb4119").resolve("dtmb4119_openwater.csv")
     cols, _ = read_table(path, required=("J", "KT", "10KQ"))
