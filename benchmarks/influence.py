@@ -25,6 +25,7 @@ import numpy as np
 
 import diffprop  # noqa: F401
 from diffprop.bem import influence as inf
+from diffprop.bem.kinematics import blade_rotations
 
 
 def _grid_quads(nodes):
@@ -63,13 +64,7 @@ def synthetic_propeller(nc=40, mc=40, nhx=16, nht=72, nw=160, blades=3):
     wake_nodes = np.stack(np.broadcast_arrays(te[None, :, 0] + dx[:, None],
                                               rr * np.cos(th_w), rr * np.sin(th_w)), -1)
     wake = _grid_quads(wake_nodes).reshape(nw, mc, 4, 3)
-    ang = 2 * np.pi * np.arange(blades) / blades
-    rot = np.zeros((blades, 3, 3))
-    rot[:, 0, 0] = 1
-    rot[:, 1, 1] = np.cos(ang)
-    rot[:, 1, 2] = -np.sin(ang)
-    rot[:, 2, 1] = np.sin(ang)
-    rot[:, 2, 2] = np.cos(ang)
+    rot = np.asarray(blade_rotations(blades))
     copies = np.einsum("kab,nib->knia", rot, key)
     wakes = np.einsum("kab,wmib->kwmia", rot, wake)
     return key, copies, wakes
@@ -193,14 +188,7 @@ def main(argv=None):
         ws = jnp.asarray(rng.normal(size=(m, key.shape[0])))
         wd = jnp.asarray(rng.normal(size=(m, key.shape[0])))
         blades = copies.shape[0]
-        ang = 2 * np.pi * np.arange(blades) / blades
-        rot = np.zeros((blades, 3, 3))
-        rot[:, 0, 0] = 1
-        rot[:, 1, 1] = np.cos(ang)
-        rot[:, 1, 2] = -np.sin(ang)
-        rot[:, 2, 1] = np.sin(ang)
-        rot[:, 2, 2] = np.cos(ang)
-        rot = jnp.asarray(rot)
+        rot = blade_rotations(blades)
 
         def objective(key_corners, ws, wd, near):
             cp = jnp.einsum("kab,nib->knia", rot, key_corners)

@@ -49,19 +49,29 @@ def _umask_mode() -> int:
     return 0o666 & ~mask
 
 
-def _atomic(path: Path, write) -> Path:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+def _publish(tmp: str, path: Path, fill) -> Path:
+    """Run ``fill()`` (writes ``tmp``), give ``tmp`` the usual file mode (mkstemp creates
+    0600) and rename it onto ``path``; on any failure remove ``tmp`` and re-raise."""
     try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-        os.chmod(tmp, _umask_mode())      # mkstemp creates 0600; give the usual file mode
+        fill()
+        os.chmod(tmp, _umask_mode())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
     return path
+
+
+def _atomic(path: Path, write) -> Path:
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+
+    def fill():
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+
+    return _publish(tmp, path, fill)
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
@@ -84,15 +94,7 @@ def atomic_write_with(path: str | Path, writer) -> Path:
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
     os.close(fd)
-    try:
-        writer(tmp)
-        os.chmod(tmp, _umask_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return _publish(tmp, path, lambda: writer(tmp))
 
 
 def write_csv(path: str | Path, columns: list[str], rows: Iterable[Iterable]) -> Path:
