@@ -1,7 +1,8 @@
 """Mesh-convergence and tip-gridding study of the open-water solution (docs/bem.md).
 
     python benchmarks/mesh_convergence.py [--case dtmb4119] [--meshes 20,16 40,32]
-        [--J 0.5,0.833] [--tip 1.0] [--reynolds 1e6 ...] [--json FILE]
+        [--J 0.5,0.833] [--tip 1.0] [--radial-spacing cosine half-cosine]
+        [--reynolds 1e6 ...] [--json FILE]
 
 For each mesh (NC chordwise panels per side, MC radial) and each J: KT, 10 KQ (viscous and
 inviscid), eta and the convergence flags, pressure Kutta and aligned wake from the undisturbed
@@ -31,6 +32,8 @@ def main(argv=None):
     ap.add_argument("--meshes", nargs="+", default=["20,16", "30,16", "20,24", "40,32"])
     ap.add_argument("--J", default="0.5,0.833")
     ap.add_argument("--tip", nargs="+", type=float, default=[1.0])
+    ap.add_argument("--radial-spacing", nargs="+", default=["cosine"],
+                    help="radial spacing rule(s) of MeshOptions (cosine, half-cosine, uniform)")
     ap.add_argument("--reynolds", nargs="+", type=float, default=None,
                     help="Re(0.7R) values (default: the case's)")
     ap.add_argument("--json", default=None)
@@ -42,17 +45,18 @@ def main(argv=None):
     rows = []
     for spec in args.meshes:
         nc, mc = (int(v) for v in spec.split(","))
-        for tip in args.tip:
+        for tip, spacing in ((t, s) for t in args.tip for s in args.radial_spacing):
             t0 = time.perf_counter()
             model = ow.prepare(prop, MeshOptions(chordwise_panels=nc, radial_panels=mc,
-                                                 tip_r_R=tip))
+                                                 tip_r_R=tip, radial_spacing=spacing))
             for j, re in ((float(v), re) for v in args.J.split(",")
                           for re in (args.reynolds or [owc.conditions.reynolds_07R])):
                 cond = dataclasses.replace(owc.conditions, reynolds_07R=re)
                 p = ow.solve_point(model, j, cond, owc.settings)
                 f = p.forces
                 rows.append({
-                    "mesh": spec, "tip_r_R": tip, "key_panels": int(model.matrices.dipole.shape[0]),
+                    "mesh": spec, "tip_r_R": tip, "radial_spacing": spacing,
+                    "key_panels": int(model.matrices.dipole.shape[0]),
                     "J": j, "reynolds_07R": re, "KT": float(f.thrust_coefficient),
                     "10KQ": 10 * float(f.torque_coefficient), "eta": float(f.efficiency),
                     "KT_inviscid": float(f.thrust_coefficient_inviscid),
@@ -62,7 +66,8 @@ def main(argv=None):
                     "seconds": time.perf_counter() - t0,
                 })
                 r = rows[-1]
-                print(f"{r['mesh']:>6s} tip {tip:.3f} N {r['key_panels']:5d} J {j:.3f} Re {re} "
+                print(f"{r['mesh']:>6s} {spacing} tip {tip:.3f} N {r['key_panels']:5d} J {j:.3f} "
+                      f"Re {re} "
                       f"KT {r['KT']:.4f} 10KQ {r['10KQ']:.4f} KT_inv {r['KT_inviscid']:.4f} "
                       f"10KQ_inv {r['10KQ_inviscid']:.4f} kutta {r['kutta_converged']} "
                       f"wake {r['wake_converged']}", flush=True)

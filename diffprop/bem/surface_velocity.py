@@ -62,9 +62,16 @@ def tangential_gradient(values, centroids, normals):
     # projection a curved surface, e.g. a leading edge, inflates the velocity by 1/cos).
     t1 = _tangent_unit(t1, normals)
     t2 = _tangent_unit(t2, normals)
-    metric = jnp.stack([t1, t2, normals], axis=-2)          # (I, J, 3, 3) rows
-    rhs = jnp.stack([d1, d2, jnp.zeros_like(d1)], axis=-1)
-    return jnp.linalg.solve(metric, rhs[..., None])[..., 0]
+    # The gradient g solves t1.g = d1, t2.g = d2, n.g = 0 (the non-orthogonal metric
+    # correction). Cramer's rule for the rows (t1, t2, n): the inverse's columns are
+    # (t2 x n, n x t1, t1 x t2) / det with det = t1 . (t2 x n). Written out rather than a
+    # batched jnp.linalg.solve: one LAPACK call per panel batch deadlocked XLA's 2-thread
+    # CPU pool when two such solves ran concurrently (jaxlib's ParallelBatchMap inside a
+    # pool worker, seen at 40 x 48 panels), and the closed form is cheaper.
+    t2_x_n = jnp.cross(t2, normals)
+    n_x_t1 = jnp.cross(normals, t1)
+    det = jnp.sum(t1 * t2_x_n, axis=-1, keepdims=True)
+    return (d1[..., None] * t2_x_n + d2[..., None] * n_x_t1) / det
 
 
 def surface_velocity(potential_patches, centroid_patches, normal_patches, inflow_patches):
