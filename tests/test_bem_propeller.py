@@ -87,27 +87,28 @@ def design_point(dtmb):
 
 
 def test_dtmb4119_design_point_against_experiment(design_point):
-    """DTMB 4119 at J = 0.833, default mesh, pressure Kutta, aligned wake, strip friction at
-    Re(0.7R) = 1e6. Measured: KT = 0.150 (OpenProp set, rounded to 0.005) or 0.146 (Jessup),
-    10 KQ = 0.280, eta 0.71. Achieved (docs/bem.md, 2026-12-13): KT 0.1561 (+4.1 % of 0.150),
-    10 KQ 0.3053 (+9.0 %), eta 0.678 (-4.5 %). The issue's targets (3 % KT, 4 % KQ, 3 % eta)
-    are NOT met for KQ and eta (KT is +1.6 % on the 2x finer mesh); the tolerances below are
-    the achieved state plus about one point, a guard against regressions."""
+    """DTMB 4119 at J = 0.833, default mesh (20 x 24, half-cosine radial), pressure Kutta,
+    aligned wake, strip friction (ITTC-57) at Re(0.7R) = 1e6. Measured: KT = 0.150 (OpenProp
+    set, rounded to 0.005) or 0.146 (Jessup), 10 KQ = 0.280, eta 0.71. Achieved (docs/bem.md,
+    2026-12-13): KT 0.1507 (+0.5 % of 0.150, +3.2 % of 0.146), 10 KQ 0.2966 (+5.9 %), eta 0.674
+    (-5.1 %). KT is held to the issue's target (3 % of either value); the targets for KQ (4 %)
+    and eta (3 %) are NOT met and their bounds below guard the achieved state plus about one
+    point."""
     _, p = design_point
     f = p.forces
     kt, kq, eta = float(f.thrust_coefficient), float(f.torque_coefficient), float(f.efficiency)
-    assert abs(kt / 0.150 - 1) < 0.05, kt
-    assert abs(10 * kq / 0.280 - 1) < 0.11, kq
-    assert abs(eta / 0.71 - 1) < 0.065, eta
+    assert min(abs(kt / 0.150 - 1), abs(kt / 0.146 - 1)) < 0.03, kt
+    assert abs(10 * kq / 0.280 - 1) < 0.07, kq
+    assert abs(eta / 0.71 - 1) < 0.06, eta
     assert bool(p.flow.kutta_converged) and bool(p.wake_converged)
 
 
 def test_dtmb4119_circulation_against_experiment(design_point, dtmb):
     """Radial circulation G = Gamma / (2 pi R V_A) at J = 0.833 against Jessup's LDV values
     ("viscous corrected"), as a fraction of the measured peak (0.0337) over 0.3 <= r/R <= 0.9.
-    Achieved 2026-12-13: +7 .. +15 % (ours above the measurement at every radius but 0.9;
-    peak 0.0371). The issue's 10 % target is NOT met at 0.30 and 0.70-0.75; the bound 17 %
-    guards the achieved state (docs/bem.md)."""
+    Achieved 2026-12-13 (default 20 x 24 mesh): +7 .. +13 % (ours above the measurement at every
+    radius but 0.9, -7 %; peak 0.0365). The issue's 10 % target is NOT met at 0.30 and 0.70;
+    the bound 15 % guards the achieved state (docs/bem.md)."""
     model, p = design_point
     from diffprop.io.case import load_case
 
@@ -118,15 +119,15 @@ def test_dtmb4119_circulation_against_experiment(design_point, dtmb):
     sel = (cols["r_R"] >= 0.3) & (cols["r_R"] <= 0.9)
     ours = np.interp(cols["r_R"][sel], r, g)
     err = np.abs(ours - cols["G"][sel]) / cols["G"].max()
-    assert err.max() < 0.17, err
+    assert err.max() < 0.15, err
 
 
 @pytest.mark.slow
 def test_dtmb4119_open_water_curve(dtmb):
-    """The whole measured curve 0.5 <= J <= 0.9 at the default mesh, a regression guard of the
-    achieved accuracy (docs/bem.md, 2026-12-13: KT +1.2 .. +5.4 %, 10KQ -2.6 .. +10.0 %):
-    KT within 7 %, 10KQ within 12 %. The issue's 4 % target is met by KT at 0.7 <= J <= 0.9
-    only (+5.4 % at J = 0.5) and by 10KQ at J = 0.5 and 0.7 only."""
+    """The whole measured curve 0.5 <= J <= 0.9 at the default mesh (docs/bem.md, 2026-12-13:
+    KT -2.8 .. +0.5 %, 10KQ -6.5 .. +6.7 %). KT is held to the issue's 4 % (or 0.005); 10KQ,
+    which misses the 4 % at J = 0.5 (-6.5 %), 0.833 (+5.9 %) and 0.9 (+6.7 %), to 8 %, a guard
+    of the achieved state."""
     prop, owc = dtmb
     path = load_case("dtmb4119").resolve("dtmb4119_openwater.csv")
     cols, _ = read_table(path, required=("J", "KT", "10KQ"))
@@ -134,8 +135,8 @@ def test_dtmb4119_open_water_curve(dtmb):
     curve = ow.open_water(prop, js, conditions=owc.conditions, settings=owc.settings)
     for j, kt, kq in zip(js, curve.thrust_coefficient, curve.torque_coefficient, strict=True):
         k = int(np.argmin(np.abs(cols["J"] - j)))
-        assert abs(kt - cols["KT"][k]) < max(0.07 * cols["KT"][k], 0.005)
-        assert abs(10 * kq - cols["10KQ"][k]) < max(0.12 * cols["10KQ"][k], 0.005)
+        assert abs(kt - cols["KT"][k]) < max(0.04 * cols["KT"][k], 0.005)
+        assert abs(10 * kq - cols["10KQ"][k]) < max(0.08 * cols["10KQ"][k], 0.005)
 
 
 def test_aligned_wake_pitch_gradient_finite_at_bollard(dtmb, coarse_model):

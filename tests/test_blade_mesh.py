@@ -21,9 +21,12 @@ from diffprop.geometry.propeller import BladeTable, Propeller
 from diffprop.io.case import load_case
 from diffprop.io.propeller import load_propeller
 
+# cosine radial spacing (the default before 2026-12-13): the central-difference checks below
+# need h = 1e-6, and the half-cosine default's narrower zero-chord tip strip puts round-off of
+# ~3e-7 into the FD derivative of the normal sum there (AD is not affected; checked)
 SMALL = M.MeshOptions(chordwise_panels=8, radial_panels=6, hub_upstream_panels=4,
                       hub_downstream_panels=4, hub_circumferential_panels=4, wake_panels=8,
-                      zero_tip_chord=True)
+                      zero_tip_chord=True, radial_spacing="cosine")
 
 
 def synthetic(skew_tip_deg=30.0, rake_tip_D=0.05, camber=0.02, rotation=1, zero_tip=True,
@@ -85,7 +88,7 @@ def test_contract_shapes_and_edges(cases):
     """Grid shapes; i = 0 and i = 2NC are one TE node; root row on the hub cylinder; zero tip
     chord collapses the last row to one point; knife-edge tip on HSP-5 (finite tip chord)."""
     prop, mesh = cases["dtmb4119"]
-    nc, mc = 20, 16
+    nc, mc = 20, 24
     b = np.asarray(mesh.blade_nodes)
     assert b.shape == (2 * nc + 1, mc + 1, 3)
     assert mesh.hub_nodes.shape == (10 + nc + 12 + 1, 9, 3)

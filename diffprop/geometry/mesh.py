@@ -101,9 +101,9 @@ class MeshOptions:
     """
 
     chordwise_panels: int = 20
-    radial_panels: int = 16
+    radial_panels: int = 24
     chordwise_spacing: str | tuple = "cosine-le"
-    radial_spacing: str | tuple = "cosine"
+    radial_spacing: str | tuple = "half-cosine"
     tip_r_R: float = 1.0
     zero_tip_chord: bool | None = None
     hub_upstream_panels: int = 10

@@ -3,9 +3,9 @@
 Keys (all optional; unknown keys are errors; defaults are ``MeshOptions()``'s)::
 
     [mesh]
-    panels = [20, 16]            # [NC, MC]: NC chordwise panels on EACH side, MC radial panels
+    panels = [20, 24]            # [NC, MC]: NC chordwise panels on EACH side, MC radial panels
     chordwise_spacing = "cosine-le" # "cosine-le" | "cosine" | "uniform"
-    radial_spacing = "cosine"    # "cosine" (root and tip refined) | "half-cosine" (tip) | "uniform"
+    radial_spacing = "half-cosine"  # "half-cosine" (tip refined) | "cosine" (root, tip) | "uniform"
     tip_r_R = 1.0                # last node row / R, 0.9 .. 1 (closed there by a knife edge)
     hub_panels = [10, 12, 8]     # [upstream axial, downstream axial, circumferential per sector]
     hub_length_D = [0.6, 1.0]    # nose tip to root LE, root TE to tail tip, / D
