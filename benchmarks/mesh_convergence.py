@@ -2,7 +2,7 @@
 
     python benchmarks/mesh_convergence.py [--case dtmb4119] [--meshes 20,16 40,32]
         [--J 0.5,0.833] [--tip 1.0] [--radial-spacing cosine half-cosine]
-        [--reynolds 1e6 ...] [--json FILE]
+        [--reynolds 1e6 ...] [--friction-line ittc78] [--json FILE]
 
 For each mesh (NC chordwise panels per side, MC radial) and each J: KT, 10 KQ (viscous and
 inviscid), eta and the convergence flags, pressure Kutta and aligned wake from the undisturbed
@@ -29,13 +29,15 @@ from diffprop.io.propeller import load_propeller
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", default="dtmb4119")
-    ap.add_argument("--meshes", nargs="+", default=["20,16", "30,16", "20,24", "40,32"])
+    ap.add_argument("--meshes", nargs="+", default=["20,24", "40,48"])
     ap.add_argument("--J", default="0.5,0.833")
     ap.add_argument("--tip", nargs="+", type=float, default=[1.0])
-    ap.add_argument("--radial-spacing", nargs="+", default=["cosine"],
+    ap.add_argument("--radial-spacing", nargs="+", default=[MeshOptions().radial_spacing],
                     help="radial spacing rule(s) of MeshOptions (cosine, half-cosine, uniform)")
     ap.add_argument("--reynolds", nargs="+", type=float, default=None,
                     help="Re(0.7R) values (default: the case's)")
+    ap.add_argument("--friction-line", default=None, choices=("ittc57", "ittc78"),
+                    help="strip friction line (default: the case's)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     with warnings.catch_warnings():
@@ -51,13 +53,16 @@ def main(argv=None):
                                                  tip_r_R=tip, radial_spacing=spacing))
             for j, re in ((float(v), re) for v in args.J.split(",")
                           for re in (args.reynolds or [owc.conditions.reynolds_07R])):
-                cond = dataclasses.replace(owc.conditions, reynolds_07R=re)
+                cond = dataclasses.replace(owc.conditions, reynolds_07R=re,
+                                           friction_line=(args.friction_line
+                                                          or owc.conditions.friction_line))
                 p = ow.solve_point(model, j, cond, owc.settings)
                 f = p.forces
                 rows.append({
                     "mesh": spec, "tip_r_R": tip, "radial_spacing": spacing,
                     "key_panels": int(model.matrices.dipole.shape[0]),
-                    "J": j, "reynolds_07R": re, "KT": float(f.thrust_coefficient),
+                    "J": j, "reynolds_07R": re, "friction_line": cond.friction_line,
+                    "KT": float(f.thrust_coefficient),
                     "10KQ": 10 * float(f.torque_coefficient), "eta": float(f.efficiency),
                     "KT_inviscid": float(f.thrust_coefficient_inviscid),
                     "10KQ_inviscid": 10 * float(f.torque_coefficient_inviscid),

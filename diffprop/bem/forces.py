@@ -10,13 +10,14 @@ PROPAN): each blade panel carries a wall shear stress along the local surface fl
     C_F = 0.075 / (log10 Re_s - 2)^2                      (ITTC-1957 line)
     k_s = 2 (t/c) + 60 (t/c)^4                           (Hoerner's section form factor)
 
-with Re_s = V_R(r) c(r) / nu the section Reynolds number (V_R^2 = V_A^2 + (2 pi n r)^2, the
-paper's eq. 7) of the strip. The magnitude uses the section's inflow speed V_R, not the local
-surface speed |V_i|: Hoerner's form factor is the ratio of a section's profile drag to the
-flat-plate friction at the SAME free-stream speed, so it already contains the supervelocities
-(scaling by |V_i|^2 as well counted them twice: +6 % in the friction torque of DTMB 4119
-at J = 0.833). The hub carries no friction (in open water its drag is not part
-of the blade thrust and behind the hull it belongs to the hull).
+(or, with ``friction_line = "ittc78"``, the ITTC-1978 model-propeller section drag,
+:func:`ittc78_section_friction`) with Re_s = V_R(r) c(r) / nu the section Reynolds number (V_R^2
+= V_A^2 + (2 pi n r)^2, the paper's eq. 7) of the strip. The magnitude uses the section's inflow
+speed V_R, not the local surface speed |V_i|: Hoerner's form factor is the ratio of a section's
+profile drag to the flat-plate friction at the SAME free-stream speed, so it already contains
+the supervelocities (scaling by |V_i|^2 as well counted them twice: +6 % in the friction torque
+of DTMB 4119 at J = 0.833). The hub carries no friction (in open water its drag is not part of
+the blade thrust and behind the hull it belongs to the hull).
 Thrust toward -x (forward), torque the shaft torque (positive for a working propeller):
     T = -F_x,   Q = rotation * M_x,
     KT = T / (rho n^2 D^4),  KQ = Q / (rho n^2 D^5),  eta = J KT / (2 pi KQ)     (eq. 9)
@@ -51,9 +52,44 @@ def friction_traction(velocity, density, friction_coefficient, form_factor, refe
     return magnitude[..., None] * unit
 
 
+FRICTION_LINES = ("ittc57", "ittc78")
+
+
 def strip_friction_coefficient(section_reynolds):
     """ITTC-1957 C_F at the strip Reynolds numbers."""
     return ittc57_friction_coefficient(section_reynolds)
+
+
+def ittc78_section_friction(section_reynolds):
+    """Per-side friction coefficient of the ITTC-1978 model-propeller section drag.
+
+    The ITTC-78 performance prediction method (ITTC Recommended Procedure 7.5-02-03-01.4)
+    gives a model blade section the drag C_D = 2 (1 + 2 t/c) [0.044 / Re^(1/6) - 5 / Re^(2/3)],
+    a line for the partly laminar boundary layers of model propellers at Re ~ 1e5 .. 1e7
+    (at Re = 1e6 it is 0.0039 per side, 17 % below ITTC-57's 0.0047). This returns the
+    bracket (one side); the form factor is 1 + 2 t/c (:func:`section_friction`). The bracket
+    is positive for Re > 1.3e4; below 2e4 (only the last strip of a zero-chord tip can get
+    there) the argument is held at 2e4 to keep values and gradients finite.
+    """
+    rn = jnp.asarray(section_reynolds, dtype=float)
+    rn_safe = jnp.where(rn > 2e4, rn, 2e4)
+    return 0.044 * rn_safe ** (-1.0 / 6.0) - 5.0 * rn_safe ** (-2.0 / 3.0)
+
+
+def section_friction(section_reynolds, thickness_chord_ratio, line: str = "ittc57"):
+    """The strips' C_F (1 + k) for the shear stress 0.5 rho V_R^2 C_F (1 + k) on each side.
+
+    ``line``: "ittc57" (default): the ITTC-1957 line with Hoerner's form factor (module
+    docstring); "ittc78": the ITTC-1978 model-propeller section drag,
+    :func:`ittc78_section_friction` with 1 + k = 1 + 2 t/c.
+    """
+    if line == "ittc57":
+        return (strip_friction_coefficient(section_reynolds)
+                * section_form_factor(thickness_chord_ratio))
+    if line == "ittc78":
+        return (ittc78_section_friction(section_reynolds)
+                * (1.0 + 2.0 * jnp.asarray(thickness_chord_ratio)))
+    raise ValueError(f"friction line must be one of {FRICTION_LINES}, got {line!r}")
 
 
 @pytree_dataclass

@@ -35,8 +35,7 @@ from diffprop.bem.forces import (
     PropellerForces,
     friction_traction,
     propeller_forces,
-    section_form_factor,
-    strip_friction_coefficient,
+    section_friction,
 )
 from diffprop.bem.kinematics import inflow_velocity, section_speed_squared
 from diffprop.geometry import mesh as mesh_mod
@@ -55,12 +54,16 @@ class OpenWaterConditions:
     kinematic_viscosity    nu, m^2/s (used when ``reynolds_07R`` is None)
     reynolds_07R           if given: the section Reynolds number at 0.7 R, V_R(0.7R) c(0.7R)/nu,
                            held at this value at every J (nu is set accordingly)
+    friction_line          "ittc57" (default, fully turbulent ITTC-1957 line with Hoerner's
+                           form factor) or "ittc78" (the ITTC-1978 model-propeller section
+                           drag, for partly laminar model tests); ``bem.forces.section_friction``
     """
 
     shaft_speed_rps: float = 10.0
     density_kg_m3: float = 1000.0
     kinematic_viscosity: float = 1.14e-6
     reynolds_07R: float | None = None
+    friction_line: str = static_field(default="ittc57")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -300,12 +303,12 @@ def point_forces(model, flow, panels, advance_ratio, conditions, *, friction=Tru
     mask = (jnp.arange(n_total) < n_blade).astype(float)
     if friction:
         vr = section_speed(model, advance_ratio, conditions)
-        cf = strip_friction_coefficient(section_reynolds(model, advance_ratio, conditions, vr))
-        k = section_form_factor(model.strips.thickness_ratio)
-        cf_panel = jnp.concatenate([jnp.tile(cf, nb.shape[0] - 1), jnp.zeros(n_total - n_blade)])
-        k_panel = jnp.concatenate([jnp.tile(k, nb.shape[0] - 1), jnp.ones(n_total - n_blade)])
+        cf_k = section_friction(section_reynolds(model, advance_ratio, conditions, vr),
+                                model.strips.thickness_ratio, conditions.friction_line)
+        cf_panel = jnp.concatenate([jnp.tile(cf_k, nb.shape[0] - 1),
+                                    jnp.zeros(n_total - n_blade)])
         vr_panel = jnp.concatenate([jnp.tile(vr, nb.shape[0] - 1), jnp.zeros(n_total - n_blade)])
-        tau = friction_traction(flow.velocity, conditions.density_kg_m3, cf_panel, k_panel,
+        tau = friction_traction(flow.velocity, conditions.density_kg_m3, cf_panel, 1.0,
                                 vr_panel)
     else:
         tau = jnp.zeros_like(flow.velocity)

@@ -7,6 +7,8 @@
     advance_ratios = [0.5, 0.7]     # default J list for `diffprop openwater`
     shaft_depth_m = 0.5             # shaft-axis depth below the free surface (cavitation)
     atmospheric_pressure_Pa = 101325.0
+    friction_line = "ittc57"        # strip friction: "ittc57" (fully turbulent, default) or
+                                    # "ittc78" (ITTC-1978 model-propeller section drag)
 
 ``[bem]`` (all optional): ``kutta = "pressure" | "linear"``, ``wake_pitch = "aligned" |
 "undisturbed"``, ``wake_pitch_floor`` (fraction of the blade pitch, 0.05 .. 1).
@@ -17,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from diffprop.bem.cavitation import CavitationConditions
+from diffprop.bem.forces import FRICTION_LINES
 from diffprop.bem.openwater import OpenWaterConditions, SolverSettings
 from diffprop.errors import CaseError
 from diffprop.fluid.water import water_properties
@@ -36,7 +39,7 @@ class OpenWaterCase:
 
 def load_openwater_case(case: Case) -> OpenWaterCase:
     water = load_water(case) if case.has("water") else water_properties("fresh", 15.0)
-    shaft, re07, js, cav = 10.0, None, DEFAULT_ADVANCE_RATIOS, None
+    shaft, re07, js, cav, line = 10.0, None, DEFAULT_ADVANCE_RATIOS, None, "ittc57"
     cond = case.data.get("conditions", {}).get("openwater")
     if cond is not None:
         sec = case.section("conditions").sub("openwater")
@@ -55,6 +58,7 @@ def load_openwater_case(case: Case) -> OpenWaterCase:
             js = tuple(float(v) for v in values)
         depth = sec.number("shaft_depth_m", default=None, gt=0.0, le=1e4)
         patm = sec.number("atmospheric_pressure_Pa", default=101325.0, ge=0.0, le=1e7)
+        line = sec.choice("friction_line", FRICTION_LINES, default="ittc57")
         if depth is not None:
             cav = CavitationConditions(shaft_depth_m=depth, atmospheric_pressure_Pa=patm,
                                        vapour_pressure_Pa=float(water.vapour_pressure_Pa))
@@ -63,7 +67,8 @@ def load_openwater_case(case: Case) -> OpenWaterCase:
                 raise CaseError(f"{case.file}: [conditions.openwater] unknown key '{key}'")
     conditions = OpenWaterConditions(
         shaft_speed_rps=shaft, density_kg_m3=float(water.density_kg_m3),
-        kinematic_viscosity=float(water.kinematic_viscosity_m2_s), reynolds_07R=re07)
+        kinematic_viscosity=float(water.kinematic_viscosity_m2_s), reynolds_07R=re07,
+        friction_line=line)
     settings = SolverSettings()
     if case.has("bem"):
         b = case.section("bem")
