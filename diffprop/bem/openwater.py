@@ -76,6 +76,7 @@ class SolverSettings:
     alignment_tolerance: float = 1e-6       # relative change of the wake pitch
     alignment_max_iterations: int = 30
     alignment_relaxation: float = 0.5       # p <- p + a (G(p) - p): damps the 2-cycle
+    alignment_memory: int = 5               # Anderson acceleration depth (0: plain relaxation)
     friction: bool = True
 
 
@@ -332,6 +333,7 @@ def solve_point(model: OpenWaterModel, advance_ratio: float,
     kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
               max_iterations=settings.kutta_max_iterations, friction=settings.friction)
     converged, it = True, 0
+    mixer = AndersonMixing(settings.alignment_relaxation, settings.alignment_memory)
     while True:
         wake_nodes = _wake_nodes_jit(model, pitch)
         near_w = _wake_near(model, wake_nodes)
@@ -347,13 +349,48 @@ def solve_point(model: OpenWaterModel, advance_ratio: float,
         if it >= settings.alignment_max_iterations:
             converged = False
             break
-        a = settings.alignment_relaxation
-        pitch = a * new + (1 - a) * pitch
+        pitch = jnp.asarray(mixer.step(np.asarray(pitch), np.asarray(new)))
     prop = model.propeller
     va = j * conditions.shaft_speed_rps * prop.diameter_m
     circ = flow.wake_jump / (2.0 * jnp.pi * prop.radius_m * jnp.where(va > 0, va, 1.0))
     return OpenWaterPoint(j, forces, flow, pitch, circ, model.strips.radius_m,
                           jnp.asarray(converged), jnp.asarray(it), wake_nodes)
+
+
+class AndersonMixing:
+    """Anderson acceleration (type II, Walker & Ni 2011) of the fixed point x = G(x).
+
+    With the residuals f_k = G(x_k) - x_k and the differences dX, dF of the last ``memory``
+    iterates and residuals: gamma = argmin |f_k - dF gamma| (least squares), then
+    x_{k+1} = x_k + beta f_k - (dX + beta dF) gamma. ``memory = 0`` is the plain relaxed
+    iteration x + beta (G(x) - x). Safeguards: the history restarts when the residual grows
+    (|f_k| > 2 |f_(k-1)|), and a step that makes any component non-positive (a wake pitch)
+    falls back to the relaxed step. Concrete numpy, for the driver loop of :func:`solve_point`
+    (the differentiable evaluation finds its fixed point in ``diffprop.design.evaluate``).
+    scipy.optimize.anderson was not taken: it owns the loop, and the driver needs each
+    iterate's flow, the pair lists rebuilt per wake and its own convergence flag.
+    """
+
+    def __init__(self, relaxation: float = 0.5, memory: int = 5):
+        self.beta, self.memory = float(relaxation), int(memory)
+        self.x, self.f = [], []
+
+    def step(self, x, g):
+        x, g = np.asarray(x, float), np.asarray(g, float)
+        f = g - x
+        relaxed = x + self.beta * f
+        if self.f and np.linalg.norm(f) > 2.0 * np.linalg.norm(self.f[-1]):
+            self.x, self.f = [], []
+        self.x.append(x.ravel())
+        self.f.append(f.ravel())
+        self.x, self.f = self.x[-(self.memory + 1):], self.f[-(self.memory + 1):]
+        if self.memory == 0 or len(self.f) < 2:
+            return relaxed
+        d_x = np.diff(np.array(self.x), axis=0).T
+        d_f = np.diff(np.array(self.f), axis=0).T
+        gamma = np.linalg.lstsq(d_f, f.ravel(), rcond=None)[0]
+        out = (x.ravel() + self.beta * f.ravel() - (d_x + self.beta * d_f) @ gamma).reshape(x.shape)
+        return out if np.all(out > 0) else relaxed
 
 
 # the per-iteration helpers of the alignment loop, compiled once (op-by-op they cost about 9 ms

@@ -58,20 +58,43 @@ def _fixed_point_pitch(model, near_wake, advance_ratio, conditions, settings, in
 
     tol = 1e-12
 
+    relax, memory = settings.alignment_relaxation, settings.alignment_memory
+
     def solve(_, p0):
+        # Anderson acceleration (type II) with a fixed-size history, as
+        # ``ow.AndersonMixing`` in the concrete driver; only the converged point matters
+        # (custom_root differentiates it implicitly), so the iteration is free to accelerate.
+        size = p0.size
+        hist = jnp.zeros((memory + 1, size))
+
         def cond(state):
-            _, k, change = state
+            _, k, change, *_ = state
             return (k < 60) & (change > tol)
 
-        relax = settings.alignment_relaxation
-
         def body(state):
-            p, k, _ = state
+            p, k, _, xs, fs, count, f_prev = state
             g = update(p)
-            change = jnp.max(jnp.abs(g - p)) / jnp.max(jnp.abs(p))
-            return p + relax * (g - p), k + 1, change
+            f = (g - p).ravel()
+            change = jnp.max(jnp.abs(f)) / jnp.max(jnp.abs(p))
+            f_norm = jnp.linalg.norm(f)
+            count = jnp.where(f_norm > 2.0 * f_prev, 1, jnp.minimum(count + 1, memory + 1))
+            xs = jnp.roll(xs, -1, axis=0).at[-1].set(p.ravel())
+            fs = jnp.roll(fs, -1, axis=0).at[-1].set(f)
+            relaxed = p.ravel() + relax * f
+            if memory > 0:
+                valid = (jnp.arange(memory) >= memory + 1 - count)[:, None]
+                d_x = jnp.where(valid, xs[1:] - xs[:-1], 0.0)
+                d_f = jnp.where(valid, fs[1:] - fs[:-1], 0.0)
+                gamma = jnp.linalg.lstsq(d_f.T, f)[0]
+                mixed = relaxed - (d_x + relax * d_f).T @ gamma
+                new = jnp.where(jnp.all(mixed > 0), mixed, relaxed)
+            else:
+                new = relaxed
+            return new.reshape(p.shape), k + 1, change, xs, fs, count, f_norm
 
-        p, k, change = jax.lax.while_loop(cond, body, (p0, jnp.asarray(0), jnp.asarray(1.0)))
+        init = (p0, jnp.asarray(0), jnp.asarray(1.0), hist, hist, jnp.asarray(0),
+                jnp.asarray(jnp.inf))
+        p, k, change, *_ = jax.lax.while_loop(cond, body, init)
         return p, (k.astype(float), change)
 
     def tangent_solve(g, y):
