@@ -421,7 +421,7 @@ def test_fast_rsqrt_accuracy_and_derivative():
 def test_far_pass_custom_vjp_matches_autodiff():
     """The hand-written VJP of the far pass equals generic AD of the same forward code for
     the points and all 21 panel scalars (2e-15 measured; bound 1e-12), including a pair
-    inside the R^2 floor (self-pair clamp)."""
+    inside the R^2 floor (self-pair clamp); the same for the doublet-only kernel."""
     rng = np.random.default_rng(21)
     c = rng.normal(size=(7, 4, 3)) * 0.3 + rng.normal(size=(7, 1, 3)) * 2
     geom = inf.panel_geometry(c)
@@ -442,3 +442,12 @@ def test_far_pass_custom_vjp_matches_autodiff():
     for x, y in zip(a[1], b[1], strict=True):
         assert np.max(np.abs(x - y)) <= 1e-12 * max(np.max(np.abs(y)), 1e-300)
     assert np.max(np.abs(a[1][-1])) > 0  # the floor pair's cotangent is exercised
+    # the D-only kernel of the wake (its VJP skips every S term) against generic AD of D
+    grad_d = jax.jit(jax.grad(lambda p, fl: jnp.sum(wd * inf._far_doublet_pairs(p, fl)),
+                              argnums=(0, 1)))
+    ref_d = jax.jit(jax.grad(lambda p, fl: jnp.sum(wd * inf._far_pairs_forward(p, fl)[1]),
+                             argnums=(0, 1)))
+    a, b = grad_d(pts, flat), ref_d(pts, flat)
+    assert np.max(np.abs(a[0] - b[0])) <= 1e-12 * np.max(np.abs(b[0]))
+    for x, y in zip(a[1], b[1], strict=True):
+        assert np.max(np.abs(x - y)) <= 1e-12 * max(np.max(np.abs(y)), 1e-300)

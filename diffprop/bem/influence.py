@@ -643,7 +643,12 @@ def _far_block(points, soa, groups, want_source):
 
     Returns ``(S, D)`` of shape ``(B, N)`` (S is None when not wanted).
     """
-    s, d = (_far_pairs if _use_custom_vjp() else _far_pairs.fun)(points, _flat_soa(soa))
+    if want_source:
+        s, d = (_far_pairs if _use_custom_vjp() else _far_pairs.fun)(points, _flat_soa(soa))
+    else:
+        s = None
+        d = (_far_doublet_pairs if _use_custom_vjp() else _far_doublet_pairs.fun)(
+            points, _flat_soa(soa))
     if groups > 1:
         d = _group_sum(d, groups)
         if want_source:
@@ -710,6 +715,12 @@ def _far_pairs_fwd(points, flat):
 def _far_pairs_bwd(res, cotangents):
     points, flat = res
     g_s, g_d = cotangents
+    return _far_bwd(points, flat, g_s, g_d)
+
+
+def _far_bwd(points, flat, g_s, g_d):
+    """Cotangents of the far form; ``g_s = None``: D only (the wake), skipping every S term
+    (a zero cotangent would still cost the full arithmetic)."""
     (l0, l1, l2, lc, m0, m1, m2, mc, n0, n1, n2, nc) = flat[:12]
     area, q_ll, q_lm, q_mm, o_lll, o_llm, o_lmm, o_mmm = flat[12:20]
     floor = flat[20]
@@ -733,19 +744,25 @@ def _far_pairs_bwd(res, cotangents):
     gdz = g_d * z
     # d/d(A, T, q, cube, r.V) of S = A p1 + 1.5 q p5 - 0.5 T p3 + 2.5 C p7 - 1.5 r.V p5 and of
     # D = z (A p3 + 7.5 q p7 - 1.5 T p5 + 17.5 C p9 - 7.5 r.V p7)
-    g_area = g_s * p1 + gdz * p3
-    g_trace = -0.5 * g_s * p3 - 1.5 * gdz * p5
-    g_q = 1.5 * g_s * p5 + 7.5 * gdz * p7
-    g_cube = 2.5 * g_s * p7 + 17.5 * gdz * p9
-    g_rv = -1.5 * g_s * p5 - 7.5 * gdz * p7
+    g_area = gdz * p3
+    g_trace = -1.5 * gdz * p5
+    g_q = 7.5 * gdz * p7
+    g_cube = 17.5 * gdz * p9
+    g_rv = -g_q
+    if g_s is not None:
+        g_area = g_area + g_s * p1
+        g_trace = g_trace - 0.5 * g_s * p3
+        g_q = g_q + 1.5 * g_s * p5
+        g_cube = g_cube + 2.5 * g_s * p7
+        g_rv = g_rv - 1.5 * g_s * p5
     bracket_d = area * p3 + 7.5 * q * p7 - 1.5 * trace * p5 + 17.5 * cube * p9 - 7.5 * r_dot_v * p7
     # d/d(r2): d r2^(-k/2) = -(k/2) r2^(-k/2) u
-    g_r2 = -0.5 * u * (
-        g_s * (area * p1 + 7.5 * q * p5 - 1.5 * trace * p3 + 17.5 * cube * p7
-               - 7.5 * r_dot_v * p5)
-        + gdz * (3.0 * area * p3 + 52.5 * q * p7 - 7.5 * trace * p5 + 157.5 * cube * p9
-                 - 52.5 * r_dot_v * p7)
-    )
+    g_r2 = gdz * (3.0 * area * p3 + 52.5 * q * p7 - 7.5 * trace * p5 + 157.5 * cube * p9
+                  - 52.5 * r_dot_v * p7)
+    if g_s is not None:
+        g_r2 = g_r2 + g_s * (area * p1 + 7.5 * q * p5 - 1.5 * trace * p3 + 17.5 * cube * p7
+                             - 7.5 * r_dot_v * p5)
+    g_r2 = -0.5 * u * g_r2
     g_raw = jnp.where(clamped, 0.0, g_r2)
     g_floor = jnp.where(clamped, g_r2, 0.0)
     g_rl = (g_q * 2.0 * (q_ll * rl + q_lm * rm)
@@ -756,21 +773,27 @@ def _far_pairs_bwd(res, cotangents):
             + g_rv * v_m + g_raw * 2.0 * rm)
     g_z = g_d * bracket_d + g_raw * 2.0 * z
 
-    def col(v):
-        return jnp.sum(v, axis=0)
-
     hi = jax.lax.Precision.HIGHEST
-    # rl = x.l - lc etc.: panel-axis cotangents are (P, B) @ (B, 3) products
-    g_l = jnp.dot(g_rl.T, points, precision=hi)
-    g_m = jnp.dot(g_rm.T, points, precision=hi)
-    g_n = jnp.dot(g_z.T, points, precision=hi)
+    ones = jnp.ones((points.shape[0],), points.dtype)
+
+    def col(v):
+        return jnp.dot(ones, v, precision=hi)
+
+    # rl = x.l - lc etc.: the panel-axis cotangents and the centroid-offset column sums are
+    # (P, B) @ (B, 4) products with the points extended by a column of ones; the other
+    # column sums (B,) @ (B, P) products (XLA:CPU's strided column reductions are several
+    # times slower; stacking the nine into one product was slower still: it materialises them)
+    ext = jnp.concatenate([points, ones[:, None]], axis=1)
+    g_l = jnp.dot(g_rl.T, ext, precision=hi)
+    g_m = jnp.dot(g_rm.T, ext, precision=hi)
+    g_n = jnp.dot(g_z.T, ext, precision=hi)
     rl2 = rl * rl
     rm2 = rm * rm
     rlm = rl * rm
     g_flat = (
-        g_l[:, 0], g_l[:, 1], g_l[:, 2], -col(g_rl),
-        g_m[:, 0], g_m[:, 1], g_m[:, 2], -col(g_rm),
-        g_n[:, 0], g_n[:, 1], g_n[:, 2], -col(g_z),
+        g_l[:, 0], g_l[:, 1], g_l[:, 2], -g_l[:, 3],
+        g_m[:, 0], g_m[:, 1], g_m[:, 2], -g_m[:, 3],
+        g_n[:, 0], g_n[:, 1], g_n[:, 2], -g_n[:, 3],
         col(g_area),
         col(g_q * rl2 + g_trace),
         col(g_q * 2.0 * rlm),
@@ -790,6 +813,25 @@ def _far_pairs_bwd(res, cotangents):
 
 
 _far_pairs.defvjp(_far_pairs_fwd, _far_pairs_bwd)
+
+
+@jax.custom_vjp
+def _far_doublet_pairs(points, flat):
+    """The far form's D alone (B, P), with the D-only hand-written VJP (the wake: its source
+    strength is zero, and the full VJP did the S arithmetic on a zero cotangent)."""
+    return _far_pairs_forward(points, flat)[1]
+
+
+def _far_doublet_pairs_fwd(points, flat):
+    return _far_doublet_pairs(points, flat), (points, flat)
+
+
+def _far_doublet_pairs_bwd(res, g_d):
+    points, flat = res
+    return _far_bwd(points, flat, None, g_d)
+
+
+_far_doublet_pairs.defvjp(_far_doublet_pairs_fwd, _far_doublet_pairs_bwd)
 
 
 def _group_sum(values, groups):
