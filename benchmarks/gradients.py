@@ -1,6 +1,6 @@
 """Benchmark of design gradients through the whole BEM (issue 5).
 
-    python benchmarks/gradients.py [--quick] [--json FILE]
+    python benchmarks/gradients.py [--quick] [--json FILE] [--panels NC,MC [--no-fd]]
 
 At the default mesh (``--quick``: a 10 x 8 coarse mesh), pressure Kutta, for the design
 space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in one run:
@@ -10,9 +10,12 @@ space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in o
 * ``grad_over_forward``: their ratio (goal <= 3);
 * ``fd_over_ad``: the time of central finite differences of all variables (2 n evaluations,
   the cost of a two-sided check; n + 1 for one-sided) over the gradient time;
-* ``max_rel_error``: per-variable AD vs central FD (step 1e-3 of each bound width, at a
-  seeded random admissible design);
+* ``max_rel_error``: per-variable AD vs central FD (step ``--fd-step`` of each bound width,
+  default 1e-3, at a seeded random admissible design);
 * ``peak_rss_mb``.
+
+``--panels NC,MC`` replaces the blade mesh (e.g. ``40,44``: 4 016 key panels, the issue's
+"about 4 000 body panels" memory check) and ``--no-fd`` skips the finite differences there.
 """
 
 from __future__ import annotations
@@ -43,6 +46,11 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json", default=None, metavar="FILE")
     ap.add_argument("--wake", default="undisturbed", choices=("aligned", "undisturbed"))
+    ap.add_argument("--panels", default=None, metavar="NC,MC",
+                    help="blade panels (chordwise per side, radial) instead of the preset")
+    ap.add_argument("--no-fd", action="store_true", help="skip the finite differences")
+    ap.add_argument("--fd-step", type=float, default=1e-3,
+                    help="central-difference step as a fraction of each bound width")
     args = ap.parse_args(argv)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -52,6 +60,9 @@ def main(argv=None) -> int:
     mesh = (MeshOptions(chordwise_panels=10, radial_panels=8, wake_panels=16,
                         hub_upstream_panels=4, hub_downstream_panels=4,
                         hub_circumferential_panels=4) if args.quick else MeshOptions())
+    if args.panels:
+        nc, mc = (int(v) for v in args.panels.split(","))
+        mesh = mesh.replace(chordwise_panels=nc, radial_panels=mc)
     settings = ow.SolverSettings(kutta="pressure", wake_pitch=args.wake)
     lo, hi = bounds(space)
     # a seeded random admissible design (the base design is checked in
@@ -82,23 +93,30 @@ def main(argv=None) -> int:
     g = np.asarray(g)
 
     n = x.size
-    t = time.perf_counter()
-    fd = np.zeros(n)
-    for i in range(n):
-        h = 1e-3 * (hi[i] - lo[i])      # step choice: tests/test_design_gradients.py
-        e = jnp.zeros(n).at[i].set(h)
-        fd[i] = (float(eta(x + e)) - float(eta(x - e))) / (2 * h)
-    fd_s = time.perf_counter() - t
-    scale = np.max(np.abs(fd))
-    rel = np.abs(g - fd) / np.maximum(np.abs(fd), 1e-3 * scale)
+    fd_s, max_rel = float("nan"), float("nan")
+    if not args.no_fd:
+        t = time.perf_counter()
+        fd = np.zeros(n)
+        for i in range(n):
+            h = args.fd_step * (hi[i] - lo[i])   # step choice: docs/design.md
+            e = jnp.zeros(n).at[i].set(h)
+            fd[i] = (float(eta(x + e)) - float(eta(x - e))) / (2 * h)
+        fd_s = time.perf_counter() - t
+        scale = np.max(np.abs(fd))
+        max_rel = float((np.abs(g - fd) / np.maximum(np.abs(fd), 1e-3 * scale)).max())
+    m = mesh
+    key_panels = 2 * m.chordwise_panels * m.radial_panels + m.hub_circumferential_panels * (
+        m.hub_upstream_panels + m.chordwise_panels + m.hub_downstream_panels)
     out = {
-        "mesh": "coarse 10x8" if args.quick else "default", "variables": int(n),
+        "mesh": f"{m.chordwise_panels}x{m.radial_panels}"
+                + (" (coarse)" if args.quick and not args.panels else ""),
+        "key_panels": int(key_panels), "variables": int(n),
         "wake_pitch": args.wake, "setup_seconds": setup_s,
         "forward_compile_seconds": fwd_first - fwd, "gradient_compile_seconds": grad_first - grad_s,
         "timing": f"best of {REPEATS} calls",
         "forward_seconds": fwd, "gradient_seconds": grad_s,
         "grad_over_forward": grad_s / fwd, "fd_seconds": fd_s, "fd_over_ad": fd_s / grad_s,
-        "max_rel_error": float(rel.max()),
+        "fd_step": args.fd_step, "max_rel_error": max_rel,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
     report(out, args.json)

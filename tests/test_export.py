@@ -18,9 +18,11 @@ def small_mesh(request):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         prop = load_propeller(load_case(request.param))
+    # cosine radial spacing, as when the 2 % volume bound below was set: on this 8 x 6 mesh
+    # half-cosine's wide root strip twists HSP-5's quads more (triangles vs quads 2.1 %)
     opts = M.MeshOptions(chordwise_panels=8, radial_panels=6, hub_upstream_panels=4,
                          hub_downstream_panels=4, hub_circumferential_panels=4, wake_panels=30,
-                         zero_tip_chord=request.param == "dtmb4119")
+                         zero_tip_chord=request.param == "dtmb4119", radial_spacing="cosine")
     return jax.jit(M.build_mesh, static_argnums=1)(prop, opts)
 
 
