@@ -2,7 +2,7 @@
 
     python benchmarks/geometry.py [--case dtmb4119] [--repeat 5] [--json FILE]
 
-For the default mesh (20 x 16 blade panels per side, hub 10/12/8, wake 80) and a 4x finer one
+For the default mesh (MeshOptions(): 20 x 24 blade panels, hub 10/12/8, wake 80) and a 4x finer one
 (2x each way on the blade, the hub and the wake), times
 * ``first``: first call of the jitted build returning the PropellerMesh, the key panels and the
   key wake panels (trace + XLA compile + run),
