@@ -2,7 +2,7 @@
 
     python benchmarks/mesh_convergence.py [--case dtmb4119] [--meshes 20,16 40,32]
         [--J 0.5,0.833] [--tip 1.0] [--radial-spacing cosine half-cosine]
-        [--reynolds 1e6 ...] [--friction-line ittc78] [--json FILE]
+        [--reynolds 1e6 ...] [--friction-line ittc78] [--le-exponent 1.5] [--json FILE]
 
 For each mesh (NC chordwise panels per side, MC radial) and each J: KT, 10 KQ (viscous and
 inviscid), eta and the convergence flags, pressure Kutta and aligned wake from the undisturbed
@@ -17,6 +17,8 @@ import dataclasses
 import json
 import time
 import warnings
+
+import numpy as np
 
 import diffprop  # noqa: F401  (float64)
 from diffprop.bem import openwater as ow
@@ -36,6 +38,9 @@ def main(argv=None):
                     help="radial spacing rule(s) of MeshOptions (cosine, half-cosine, uniform)")
     ap.add_argument("--reynolds", nargs="+", type=float, default=None,
                     help="Re(0.7R) values (default: the case's)")
+    ap.add_argument("--le-exponent", type=float, default=None,
+                    help="chordwise nodes x/c = (1 - cos(pi (k/NC)^P))/2 (default: the "
+                         "MeshOptions rule, cosine-le = exponent 2)")
     ap.add_argument("--friction-line", default=None, choices=("ittc57", "ittc78"),
                     help="strip friction line (default: the case's)")
     ap.add_argument("--json", default=None)
@@ -49,8 +54,15 @@ def main(argv=None):
         nc, mc = (int(v) for v in spec.split(","))
         for tip, spacing in ((t, s) for t in args.tip for s in args.radial_spacing):
             t0 = time.perf_counter()
+            chordwise = MeshOptions().chordwise_spacing
+            if args.le_exponent is not None:
+                k = np.arange(nc + 1) / nc
+                x = 0.5 * (1.0 - np.cos(np.pi * k**args.le_exponent))
+                x[0], x[-1] = 0.0, 1.0
+                chordwise = tuple(float(v) for v in x)
             model = ow.prepare(prop, MeshOptions(chordwise_panels=nc, radial_panels=mc,
-                                                 tip_r_R=tip, radial_spacing=spacing))
+                                                 tip_r_R=tip, radial_spacing=spacing,
+                                                 chordwise_spacing=chordwise))
             for j, re in ((float(v), re) for v in args.J.split(",")
                           for re in (args.reynolds or [owc.conditions.reynolds_07R])):
                 cond = dataclasses.replace(owc.conditions, reynolds_07R=re,
