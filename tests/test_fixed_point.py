@@ -44,3 +44,37 @@ def test_anderson_falls_back_to_relaxation_when_a_pitch_would_turn_negative():
     out = mixer.step(x, gx)
     assert np.all(out > 0)
     np.testing.assert_allclose(out, x + 0.5 * (gx - x))
+
+
+def test_wake_pair_list_reuse_rule_keeps_every_needed_pair():
+    """``wake_list_covers``: on DTMB 4119 (coarse mesh) a sheet whose pitch moved by 1e-4 keeps
+    the list (and the list then lacks none of the pairs within far_factor diameters of the
+    moved sheet, counted by a fresh search); a 5 % pitch change, or a different shape,
+    rebuilds it."""
+    import dataclasses
+    import warnings
+
+    import jax.numpy as jnp
+
+    from diffprop.bem import influence, solver
+    from diffprop.bem import openwater as ow
+    from diffprop.geometry.mesh import MeshOptions
+    from diffprop.io.case import load_case
+    from diffprop.io.propeller import load_propeller
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        prop = load_propeller(load_case("dtmb4119"))
+    model = ow.prepare(prop, MeshOptions(chordwise_panels=8, radial_panels=6, wake_panels=20))
+    pitch = ow.undisturbed_wake_pitch(model, jnp.asarray(0.8), 0.5)
+    nodes = ow.wake_nodes_for(model, pitch)
+    near = ow._wake_near(model, nodes)
+    moved = ow.wake_nodes_for(model, pitch * (1 + 1e-4))
+    assert ow.wake_list_covers(nodes, moved)
+    body = ow._body(model.mesh, moved)
+    points = solver.body_panels(body).centroids
+    # the solver's lists drop their pair count from the static structure: put it back
+    counted = dataclasses.replace(near, count=int(np.sum(np.asarray(near.valid))))
+    assert influence.uncovered_pairs(counted, points, solver._grouped_wake(body)) == 0
+    assert not ow.wake_list_covers(nodes, ow.wake_nodes_for(model, pitch * 1.05))
+    assert not ow.wake_list_covers(nodes, np.asarray(nodes)[:-1])

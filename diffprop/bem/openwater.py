@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from diffprop._pytree import pytree_dataclass, static_field
-from diffprop.bem import solver
+from diffprop.bem import influence, solver
 from diffprop.bem.forces import (
     PropellerForces,
     friction_traction,
@@ -334,9 +334,11 @@ def solve_point(model: OpenWaterModel, advance_ratio: float,
               max_iterations=settings.kutta_max_iterations, friction=settings.friction)
     converged, it = True, 0
     mixer = AndersonMixing(settings.alignment_relaxation, settings.alignment_memory)
+    near_w, listed_nodes = None, None
     while True:
         wake_nodes = _wake_nodes_jit(model, pitch)
-        near_w = _wake_near(model, wake_nodes)
+        if near_w is None or not wake_list_covers(listed_nodes, wake_nodes):
+            near_w, listed_nodes = _wake_near(model, wake_nodes), wake_nodes
         flow, forces = _solve_with_wake(model, wake_nodes, near_w, j, conditions, **kw)
         if settings.wake_pitch != "aligned":
             break
@@ -399,6 +401,30 @@ _wake_nodes_jit = jax.jit(wake_nodes_for)
 _aligned_wake_pitch_jit = jax.jit(aligned_wake_pitch)
 
 _WAKE_LIST_SIZES: dict = {}
+
+
+def wake_list_covers(listed_nodes, wake_nodes, *, far_factor=influence.FAR_FACTOR,
+                     margin=influence.NEAR_LIST_MARGIN) -> bool:
+    """Whether the wake pair list built for the sheet ``listed_nodes`` still holds every pair
+    the sheet ``wake_nodes`` needs (concrete numpy; both (NW + 1, MC + 1, 3), body fixed).
+
+    The list holds the pairs with |x - c| < f (1 + m) d (f = far_factor, m = margin, d the
+    panel diameter at build time). If no corner of a panel moved by more than delta, its
+    centroid moved by about delta and its diameter by at most 2 delta, so a pair left out is
+    still at |x - c'| >= f (1 + m) d - delta >= f d' as long as delta <= f m d / (1 + 2 f);
+    the test asks for half of that. The alignment iterations' last steps move the sheet by
+    far less, so their list is reused (the numpy pair search is about half an iteration).
+    """
+    a, b = np.asarray(listed_nodes), np.asarray(wake_nodes)
+    if a.shape != b.shape:
+        return False
+    move = np.linalg.norm(b - a, axis=-1)
+    corner_move = np.stack([move[:-1, :-1], move[1:, :-1], move[1:, 1:], move[:-1, 1:]])
+    corners = np.stack([a[:-1, :-1], a[1:, :-1], a[1:, 1:], a[:-1, 1:]])
+    diameter = np.max([np.linalg.norm(corners[i] - corners[j], axis=-1)
+                       for i in range(4) for j in range(i + 1, 4)], axis=0)
+    limit = 0.5 * far_factor * margin / (1.0 + 2.0 * far_factor) * diameter
+    return bool(np.all(corner_move.max(axis=0) <= limit))
 
 
 def _wake_near(model, wake_nodes):
