@@ -43,12 +43,13 @@ def section_form_factor(thickness_chord_ratio):
     return 1.0 + 2.0 * tc + 60.0 * tc**4
 
 
-def friction_traction(velocity, density, friction_coefficient, form_factor, reference_speed):
+def friction_traction(velocity, density, friction_factor, reference_speed):
     """Wall shear stress vector on each panel (Pa): 0.5 rho V_R^2 C_F (1 + k) along the
-    local flow direction V / |V| (``reference_speed`` V_R per panel, m/s)."""
+    local flow direction V / |V| (``friction_factor`` C_F (1 + k) per panel, from
+    :func:`section_friction`; ``reference_speed`` V_R per panel, m/s)."""
     speed = _safe_norm(velocity)
     unit = velocity / jnp.where(speed > 0, speed, 1.0)[..., None]
-    magnitude = 0.5 * density * reference_speed**2 * friction_coefficient * form_factor
+    magnitude = 0.5 * density * reference_speed**2 * friction_factor
     return magnitude[..., None] * unit
 
 

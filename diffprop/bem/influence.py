@@ -531,6 +531,12 @@ def _bucket(n, minimum=256):
 _panel_geometry_jit = jax.jit(lambda c: panel_geometry(c))
 
 
+def panel_diameters(corners) -> np.ndarray:
+    """Largest corner-to-corner distance of each panel ``(N, 4, 3)`` (concrete numpy): the
+    length ``d`` of the near-pair rule (:func:`find_near_pairs`)."""
+    return np.asarray(_panel_geometry_jit(jnp.asarray(np.asarray(corners, np.float64))).diameter)
+
+
 def _near_pair_arrays(field_points, corners, radius_factor):
     """All (field, panel) pairs with ``|x - c_A| < radius_factor * diameter`` (numpy).
 

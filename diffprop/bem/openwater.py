@@ -31,6 +31,7 @@ import numpy as np
 
 from diffprop._pytree import pytree_dataclass, static_field
 from diffprop.bem import influence, solver
+from diffprop.bem.anderson import anderson_start, anderson_step
 from diffprop.bem.forces import (
     PropellerForces,
     friction_traction,
@@ -309,8 +310,7 @@ def point_forces(model, flow, panels, advance_ratio, conditions, *, friction=Tru
         cf_panel = jnp.concatenate([jnp.tile(cf_k, nb.shape[0] - 1),
                                     jnp.zeros(n_total - n_blade)])
         vr_panel = jnp.concatenate([jnp.tile(vr, nb.shape[0] - 1), jnp.zeros(n_total - n_blade)])
-        tau = friction_traction(flow.velocity, conditions.density_kg_m3, cf_panel, 1.0,
-                                vr_panel)
+        tau = friction_traction(flow.velocity, conditions.density_kg_m3, cf_panel, vr_panel)
     else:
         tau = jnp.zeros_like(flow.velocity)
     return propeller_forces(
@@ -351,7 +351,7 @@ def solve_point(model: OpenWaterModel, advance_ratio: float,
         if it >= settings.alignment_max_iterations:
             converged = False
             break
-        pitch = jnp.asarray(mixer.step(np.asarray(pitch), np.asarray(new)))
+        pitch = jnp.asarray(mixer.step(pitch, new))
     prop = model.propeller
     va = j * conditions.shaft_speed_rps * prop.diameter_m
     circ = flow.wake_jump / (2.0 * jnp.pi * prop.radius_m * jnp.where(va > 0, va, 1.0))
@@ -360,39 +360,18 @@ def solve_point(model: OpenWaterModel, advance_ratio: float,
 
 
 class AndersonMixing:
-    """Anderson acceleration (type II, Walker & Ni 2011) of the fixed point x = G(x).
-
-    With the residuals f_k = G(x_k) - x_k and the differences dX, dF of the last ``memory``
-    iterates and residuals: gamma = argmin |f_k - dF gamma| (least squares), then
-    x_{k+1} = x_k + beta f_k - (dX + beta dF) gamma. ``memory = 0`` is the plain relaxed
-    iteration x + beta (G(x) - x). Safeguards: the history restarts when the residual grows
-    (|f_k| > 2 |f_(k-1)|), and a step that makes any component non-positive (a wake pitch)
-    falls back to the relaxed step. Concrete numpy, for the driver loop of :func:`solve_point`
-    (the differentiable evaluation finds its fixed point in ``diffprop.design.evaluate``).
-    scipy.optimize.anderson was not taken: it owns the loop, and the driver needs each
-    iterate's flow, the pair lists rebuilt per wake and its own convergence flag.
-    """
+    """Stateful wrapper of :func:`diffprop.bem.anderson.anderson_step` for concrete loops:
+    ``x_next = mixer.step(x, G(x))`` (numpy in, numpy out)."""
 
     def __init__(self, relaxation: float = 0.5, memory: int = 5):
-        self.beta, self.memory = float(relaxation), int(memory)
-        self.x, self.f = [], []
+        self.relaxation, self.memory, self.state = float(relaxation), int(memory), None
 
     def step(self, x, g):
-        x, g = np.asarray(x, float), np.asarray(g, float)
-        f = g - x
-        relaxed = x + self.beta * f
-        if self.f and np.linalg.norm(f) > 2.0 * np.linalg.norm(self.f[-1]):
-            self.x, self.f = [], []
-        self.x.append(x.ravel())
-        self.f.append(f.ravel())
-        self.x, self.f = self.x[-(self.memory + 1):], self.f[-(self.memory + 1):]
-        if self.memory == 0 or len(self.f) < 2:
-            return relaxed
-        d_x = np.diff(np.array(self.x), axis=0).T
-        d_f = np.diff(np.array(self.f), axis=0).T
-        gamma = np.linalg.lstsq(d_f, f.ravel(), rcond=None)[0]
-        out = (x.ravel() + self.beta * f.ravel() - (d_x + self.beta * d_f) @ gamma).reshape(x.shape)
-        return out if np.all(out > 0) else relaxed
+        x, g = jnp.asarray(x, float), jnp.asarray(g, float)
+        if self.state is None:
+            self.state = anderson_start(x.size, self.memory)
+        out, self.state = anderson_step(self.state, x, g, self.relaxation, memory=self.memory)
+        return np.asarray(out)
 
 
 # the per-iteration helpers of the alignment loop, compiled once (op-by-op they cost about 9 ms
@@ -419,12 +398,11 @@ def wake_list_covers(listed_nodes, wake_nodes, *, far_factor=influence.FAR_FACTO
     if a.shape != b.shape:
         return False
     move = np.linalg.norm(b - a, axis=-1)
-    corner_move = np.stack([move[:-1, :-1], move[1:, :-1], move[1:, 1:], move[:-1, 1:]])
-    corners = np.stack([a[:-1, :-1], a[1:, :-1], a[1:, 1:], a[:-1, 1:]])
-    diameter = np.max([np.linalg.norm(corners[i] - corners[j], axis=-1)
-                       for i in range(4) for j in range(i + 1, 4)], axis=0)
+    corner_move = np.max([move[:-1, :-1], move[1:, :-1], move[1:, 1:], move[:-1, 1:]], axis=0)
+    corners = np.stack([a[:-1, :-1], a[1:, :-1], a[1:, 1:], a[:-1, 1:]], axis=-2)
+    diameter = influence.panel_diameters(corners.reshape(-1, 4, 3)).reshape(corner_move.shape)
     limit = 0.5 * far_factor * margin / (1.0 + 2.0 * far_factor) * diameter
-    return bool(np.all(corner_move.max(axis=0) <= limit))
+    return bool(np.all(corner_move <= limit))
 
 
 def _wake_near(model, wake_nodes):

@@ -32,6 +32,7 @@ import numpy as np
 
 from diffprop.bem import influence
 from diffprop.bem import openwater as ow
+from diffprop.bem.anderson import anderson_start, anderson_step
 from diffprop.bem.cavitation import smooth_minimum
 from diffprop.design.parameterisation import DesignSpace, design_vector, to_propeller
 
@@ -61,40 +62,21 @@ def _fixed_point_pitch(model, near_wake, advance_ratio, conditions, settings, in
     relax, memory = settings.alignment_relaxation, settings.alignment_memory
 
     def solve(_, p0):
-        # Anderson acceleration (type II) with a fixed-size history, as
-        # ``ow.AndersonMixing`` in the concrete driver; only the converged point matters
-        # (custom_root differentiates it implicitly), so the iteration is free to accelerate.
-        size = p0.size
-        hist = jnp.zeros((memory + 1, size))
-
+        # Anderson acceleration (diffprop.bem.anderson, as in the concrete driver); only the
+        # converged point matters (custom_root differentiates it implicitly)
         def cond(state):
-            _, k, change, *_ = state
+            _, k, change, _ = state
             return (k < 60) & (change > tol)
 
         def body(state):
-            p, k, _, xs, fs, count, f_prev = state
+            p, k, _, mixing = state
             g = update(p)
-            f = (g - p).ravel()
-            change = jnp.max(jnp.abs(f)) / jnp.max(jnp.abs(p))
-            f_norm = jnp.linalg.norm(f)
-            count = jnp.where(f_norm > 2.0 * f_prev, 1, jnp.minimum(count + 1, memory + 1))
-            xs = jnp.roll(xs, -1, axis=0).at[-1].set(p.ravel())
-            fs = jnp.roll(fs, -1, axis=0).at[-1].set(f)
-            relaxed = p.ravel() + relax * f
-            if memory > 0:
-                valid = (jnp.arange(memory) >= memory + 1 - count)[:, None]
-                d_x = jnp.where(valid, xs[1:] - xs[:-1], 0.0)
-                d_f = jnp.where(valid, fs[1:] - fs[:-1], 0.0)
-                gamma = jnp.linalg.lstsq(d_f.T, f)[0]
-                mixed = relaxed - (d_x + relax * d_f).T @ gamma
-                new = jnp.where(jnp.all(mixed > 0), mixed, relaxed)
-            else:
-                new = relaxed
-            return new.reshape(p.shape), k + 1, change, xs, fs, count, f_norm
+            change = jnp.max(jnp.abs(g - p)) / jnp.max(jnp.abs(p))
+            p_next, mixing = anderson_step(mixing, p, g, relax, memory=memory)
+            return p_next, k + 1, change, mixing
 
-        init = (p0, jnp.asarray(0), jnp.asarray(1.0), hist, hist, jnp.asarray(0),
-                jnp.asarray(jnp.inf))
-        p, k, change, *_ = jax.lax.while_loop(cond, body, init)
+        init = (p0, jnp.asarray(0), jnp.asarray(1.0), anderson_start(p0.size, memory))
+        p, k, change, _ = jax.lax.while_loop(cond, body, init)
         return p, (k.astype(float), change)
 
     def tangent_solve(g, y):
