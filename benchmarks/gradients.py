@@ -34,7 +34,7 @@ import diffprop  # noqa: F401
 from diffprop.bem import openwater as ow
 from diffprop.design import bounds, make_design_space
 from diffprop.design.evaluate import open_water_function
-from diffprop.geometry.mesh import MeshOptions
+from diffprop.geometry.mesh import MeshOptions, build_mesh, mesh_stats
 from diffprop.io.case import load_case
 from diffprop.io.propeller import load_propeller
 
@@ -105,8 +105,8 @@ def main(argv=None) -> int:
         scale = np.max(np.abs(fd))
         max_rel = float((np.abs(g - fd) / np.maximum(np.abs(fd), 1e-3 * scale)).max())
     m = mesh
-    key_panels = 2 * m.chordwise_panels * m.radial_panels + m.hub_circumferential_panels * (
-        m.hub_upstream_panels + m.chordwise_panels + m.hub_downstream_panels)
+    counts = mesh_stats(build_mesh(prop, ow.resolve_options(prop, mesh)))
+    key_panels = counts["blade_panels_per_blade"] + counts["hub_panels_per_sector"]
     out = {
         "mesh": f"{m.chordwise_panels}x{m.radial_panels}"
                 + (" (coarse)" if args.quick and not args.panels else ""),
