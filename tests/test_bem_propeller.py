@@ -90,10 +90,10 @@ def test_dtmb4119_design_point_against_experiment(design_point):
     """DTMB 4119 at J = 0.833, default mesh (20 x 24, half-cosine radial), pressure Kutta,
     aligned wake, strip friction (ITTC-57) at Re(0.7R) = 1e6. Measured: KT = 0.150 (OpenProp
     set, rounded to 0.005) or 0.146 (Jessup), 10 KQ = 0.280, eta 0.71. Achieved (docs/bem.md,
-    2026-12-13): KT 0.1507 (+0.5 % of 0.150, +3.2 % of 0.146), 10 KQ 0.2966 (+5.9 %), eta 0.674
-    (-5.1 %). KT is held to the issue's target (3 % of either value); the targets for KQ (4 %)
-    and eta (3 %) are NOT met and their bounds below guard the achieved state plus about one
-    point."""
+    2026-12-13, with the tip closure over the outer 1.25 % of the span): KT 0.1513 (+0.8 % of
+    0.150, +3.6 % of 0.146), 10 KQ 0.2973 (+6.2 %), eta 0.674 (-5.0 %). KT is held to the
+    issue's target (3 % of either value); the targets for KQ (4 %) and eta (3 %) are NOT met
+    and their bounds below guard the achieved state plus about one point."""
     _, p = design_point
     f = p.forces
     kt, kq, eta = float(f.thrust_coefficient), float(f.torque_coefficient), float(f.efficiency)
@@ -122,11 +122,38 @@ def test_dtmb4119_circulation_against_experiment(design_point, dtmb):
     assert err.max() < 0.15, err
 
 
+def test_tip_strips_follow_the_elliptic_closure_at_heavy_loading(design_point, dtmb):
+    """At J = 0.5 on the default mesh, equal pressure at the strip r/R = 0.9957 had a spurious
+    root (Gamma -0.001 against 0.027 one strip inboard; KT 0.2754 instead of about 0.288, and
+    0.2874 or 0.2763 depending on the chordwise spacing). The tip closure now covers the outer
+    1.25 % of the span (two strips here): their jumps are ratio x the anchor's (to round-off,
+    it is one of the residual equations) and the circulation falls monotonically to the tip."""
+    import jax.numpy as jnp
+
+    from diffprop.geometry.mesh import tip_closure_strips
+
+    model, _ = design_point
+    _, owc = dtmb
+    k = tip_closure_strips(model.options)
+    assert k == model.mesh.tip_closure_strips == 2
+    p = ow.solve_point(model, 0.5, owc.conditions, owc.settings)
+    assert bool(p.flow.kutta_converged) and bool(p.wake_converged)
+    g = np.asarray(p.circulation)
+    outer = g[-8:]
+    assert np.all(outer > 0) and np.all(np.diff(outer) < 0), outer
+    te = np.asarray(model.mesh.blade_nodes[0])
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(te, axis=0), axis=1))])
+    mid = 0.5 * (s[1:] + s[:-1])
+    ratio = np.sqrt((s[-1] - mid[-k:]) / (s[-1] - mid[-k - 1]))
+    np.testing.assert_allclose(g[-k:], ratio * g[-k - 1], rtol=1e-9)
+    assert float(jnp.asarray(p.forces.thrust_coefficient)) > 0.28
+
+
 @pytest.mark.slow
 def test_dtmb4119_open_water_curve(dtmb):
     """The whole measured curve 0.5 <= J <= 0.9 at the default mesh (docs/bem.md, 2026-12-13:
-    KT -2.8 .. +0.5 %, 10KQ -6.5 .. +6.7 %). KT is held to the issue's 4 % (or 0.005); 10KQ,
-    which misses the 4 % at J = 0.5 (-6.5 %), 0.833 (+5.9 %) and 0.9 (+6.7 %), to 8 %, a guard
+    KT -2.4 .. +3.0 %, 10KQ -4.4 .. +7.0 %). KT is held to the issue's 4 % (or 0.005); 10KQ,
+    which misses the 4 % at J = 0.5 (-4.4 %), 0.833 (+6.2 %) and 0.9 (+7.0 %), to 8 %, a guard
     of the achieved state."""
     prop, owc = dtmb
     path = load_case("dtmb4119").resolve("dtmb4119_openwater.csv")

@@ -283,3 +283,19 @@ def test_mesh_volume_and_projected_area_match_derived(cases, name):
     radius = 0.5 * float(prop.diameter_m)
     np.testing.assert_allclose(projected, d["projected_area_ratio"] * math.pi * radius ** 2
                                / prop.blades, rtol=0.015)
+
+
+def test_tip_closure_strip_count_is_static_and_bounded():
+    """The number of pressure-Kutta tip-closure strips follows the radial stations only
+    (static under jit): strips whose centre is in the outer ``tip_closure_span`` of the span,
+    at least one closed and one open; a span outside [0, 1) is rejected."""
+
+
+    count = M.tip_closure_strips
+    assert count(M.MeshOptions(radial_panels=24)) == 2          # half-cosine default
+    assert count(M.MeshOptions(radial_panels=48)) == 5
+    assert count(M.MeshOptions(radial_panels=24, radial_spacing="uniform")) == 1
+    assert count(M.MeshOptions(radial_panels=2, tip_closure_span=0.9)) == 1
+    assert count(M.MeshOptions(radial_panels=24, tip_closure_span=0.0)) == 1
+    with pytest.raises(ValueError, match="tip_closure_span"):
+        count(M.MeshOptions(tip_closure_span=1.5))

@@ -139,7 +139,7 @@ def _body(mesh, wake_nodes):
     return solver.BemBody(
         (mesh.blade_nodes, mesh.hub_nodes), wake_nodes, mesh.blades,
         patch_flips=(mesh_mod.blade_flip(mesh.rotation), mesh_mod.hub_flip(mesh.rotation)),
-        wake_flip=mesh_mod.wake_flip(mesh.rotation), tip_closure=True)
+        wake_flip=mesh_mod.wake_flip(mesh.rotation), tip_closure=mesh.tip_closure_strips)
 
 
 def resolve_options(propeller: Propeller, options=None):

@@ -62,8 +62,9 @@ class BemBody:
     patch_flips per patch: reverse the corner order so normals point into the fluid
                 (``diffprop.geometry.mesh.blade_flip`` / ``hub_flip``); default all False
     wake_flip   the same for the wake grid (normals toward the back side)
-    tip_closure pressure Kutta: the last strip (a closed tip) takes the elliptic tip loading
-                from its neighbour instead of equal pressure (see ``solve_flow``)
+    tip_closure pressure Kutta: the number of tip strips (a closed tip) that take the elliptic
+                tip loading from the first strip inboard of them instead of equal pressure
+                (0: none; see ``solve_flow``)
     gauss_self_term  the patches form one closed surface: each doublet self term is set from
                 Gauss's identity so that every row of D sums to -2 pi (``assemble_body``)
     """
@@ -73,7 +74,7 @@ class BemBody:
     blades: int = static_field(default=1)
     patch_flips: tuple = static_field(default=())
     wake_flip: bool = static_field(default=False)
-    tip_closure: bool = static_field(default=False)
+    tip_closure: int = static_field(default=0)
     gauss_self_term: bool = static_field(default=True)
 
     def flip_of(self, k: int) -> bool:
@@ -314,27 +315,33 @@ def solve_flow(
     jump_linear = jnp.linalg.solve(jnp.eye(mc) - k_m, k_phi_b)
     scale = 0.5 * density * jnp.sum(inflow[back] ** 2, -1)
 
-    # Tip closure (``body.tip_closure``): at a closed (zero-chord or knife-edge) tip the last
-    # strip's trailing-edge panels are degenerate and their pressure jump hardly depends on the
-    # strip's own Delta phi, so equal pressure there is ill-posed (Newton stalls). That strip's
-    # jump instead follows the elliptic tip loading Gamma ~ sqrt(s_tip - s) from its
-    # neighbour (s the arc length along the trailing edge).
-    if body.tip_closure:
+    # Tip closure (``body.tip_closure`` = k strips): at a closed (zero-chord or knife-edge) tip
+    # the outer strips' trailing-edge panels are nearly degenerate and their pressure jump
+    # hardly depends on their own Delta phi, so equal pressure there is ill-posed (Newton
+    # stalls, or lands on a spurious root with Gamma ~ 0). Those k strips instead follow the
+    # elliptic tip loading Gamma ~ sqrt(s_tip - s) from the anchor strip just inboard of them
+    # (s the arc length along the trailing edge).
+    k_tip = int(body.tip_closure)
+    if k_tip:
+        if not 0 < k_tip < mc:
+            raise ValueError(f"tip_closure = {k_tip} strips must be in [1, {mc - 1}]")
         te = body.patches[0][0]
         seg = jnp.sqrt(jnp.sum((te[1:] - te[:-1]) ** 2, axis=-1))
         s_nodes = jnp.concatenate([jnp.zeros(1), jnp.cumsum(seg)])
         s_mid = 0.5 * (s_nodes[1:] + s_nodes[:-1])
-        ratio = jnp.sqrt((s_nodes[-1] - s_mid[-1]) / (s_nodes[-1] - s_mid[-2]))
-    tip = jnp.arange(mc) == mc - 1
+        anchor = mc - k_tip - 1
+        ratio = jnp.sqrt((s_nodes[-1] - s_mid[anchor + 1:]) / (s_nodes[-1] - s_mid[anchor]))
+    tip = jnp.arange(mc) > mc - k_tip - 1
 
     def residual(jump):
         phi = phi_b + influence_w @ jump
         _, p = _surface_flow(body, panels, phi, inflow, density)
         pressure_jump = (p[back] - p[face]) / scale
-        if not body.tip_closure:
+        if not k_tip:
             return pressure_jump
-        closure = (jump[-1] - ratio * jump[-2]) / (jnp.max(jnp.abs(jump)) + 1e-30)
-        return jnp.where(tip, closure, pressure_jump)
+        closure = jnp.concatenate([jnp.zeros(mc - k_tip),
+                                   jump[anchor + 1:] - ratio * jump[anchor]])
+        return jnp.where(tip, closure / (jnp.max(jnp.abs(jump)) + 1e-30), pressure_jump)
 
     if kutta == "linear":
         jump = jump_linear

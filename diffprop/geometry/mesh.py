@@ -98,6 +98,11 @@ class MeshOptions:
                           its own pitch
     wake_ultimate_pitch_ratio  multiplies the ultimate-wake pitch
     wake_contraction      fractional radius reduction of the ultimate wake (0 = none)
+    tip_closure_span      pressure Kutta: the strips whose centre lies in this outer fraction
+                          of the span (root row to tip row) take the elliptic tip loading from
+                          the first strip inside it instead of equal pressure (at least the
+                          last strip; :func:`tip_closure_strips`). 0.0125 is the outer 1 % of R
+                          on a 0.2 R hub
     """
 
     chordwise_panels: int = 20
@@ -120,6 +125,7 @@ class MeshOptions:
     wake_ultimate_pitch: str = "mean"
     wake_ultimate_pitch_ratio: float = 1.0
     wake_contraction: float = 0.0
+    tip_closure_span: float = 0.0125
 
     def replace(self, **changes) -> MeshOptions:
         return dataclasses.replace(self, **changes)
@@ -162,6 +168,7 @@ class PropellerMesh:
     blades: int = static_field(default=3)
     rotation: int = static_field(default=1)
     hub_blade_rows: tuple = static_field(default=(0, 0))
+    tip_closure_strips: int = static_field(default=1)
 
     @property
     def chordwise_panels(self) -> int:
@@ -179,6 +186,25 @@ class PropellerMesh:
     def trailing_edge_nodes(self):
         """TE node line (MC + 1, 3): the mean of the face and back TE nodes (equal: closed TE)."""
         return 0.5 * (self.blade_nodes[0] + self.blade_nodes[-1])
+
+
+def tip_closure_strips(options: MeshOptions) -> int:
+    """Number of tip strips closed by the elliptic tip loading (``options.tip_closure_span``).
+
+    Static (from the radial stations only). Near a tip of vanishing chord the trailing-edge
+    pressure jump of a strip hardly depends on the strip's own potential jump, so equal
+    pressure there has more than one root: on DTMB 4119, 20 x 24 at J = 0.5, the strip at
+    r/R = 0.9957 converged to Gamma ~ 0 or to the smooth value depending on the chordwise
+    spacing (KT 0.2754 vs 0.2874). The closure removes that freedom over a fixed part of the
+    span, whatever the radial panel count. At least one strip is closed and one stays open.
+    """
+    span = float(options.tip_closure_span)
+    if not 0.0 <= span < 1.0:
+        raise ValueError(f"tip_closure_span = {span} must be in [0, 1)")
+    f = options.radial_fractions()
+    mid = 0.5 * (f[1:] + f[:-1])
+    count = int(np.count_nonzero(mid > 1.0 - span))
+    return int(min(max(count, 1), len(mid) - 1))
 
 
 def _zero_tip(propeller: Propeller, options: MeshOptions) -> bool:
@@ -244,7 +270,8 @@ def build_mesh(propeller: Propeller, options: MeshOptions | None = None,
         hub_radius_m=hub_radius, node_r_m=node_r, strip_r_m=0.5 * (node_r[1:] + node_r[:-1]),
         chordwise_x_c=jnp.asarray(x_c), wake_pitch_m=wake_pitch,
         blades=propeller.blades, rotation=propeller.rotation,
-        hub_blade_rows=(n_up, n_up + options.chordwise_panels))
+        hub_blade_rows=(n_up, n_up + options.chordwise_panels),
+        tip_closure_strips=tip_closure_strips(options))
 
 
 def ultimate_wake_pitch(wake_pitch, r_R, rule: str = "mean"):

@@ -17,6 +17,8 @@ Keys (all optional; unknown keys are errors; defaults are ``MeshOptions()``'s)::
     wake_ultimate_pitch = "mean" # "mean" | "local"
     wake_ultimate_pitch_ratio = 1.0
     wake_contraction = 0.0       # 0 .. 0.3
+    tip_closure_span = 0.0125    # pressure Kutta: outer span fraction with the elliptic tip
+                                 # loading, 0 .. 0.2 (at least the last strip is closed)
 
 The command-line ``--panels NC,MC`` overrides ``panels``.
 """
@@ -32,7 +34,7 @@ __all__ = ["MESH_KEYS", "mesh_options", "parse_panels_argument"]
 MESH_KEYS = ("panels", "chordwise_spacing", "radial_spacing", "tip_r_R", "hub_panels",
              "hub_length_D", "hub_cap_ratio", "wake_panels", "wake_length_D",
              "wake_first_panel_D", "wake_transition_D", "wake_ultimate_pitch",
-             "wake_ultimate_pitch_ratio", "wake_contraction")
+             "wake_ultimate_pitch_ratio", "wake_contraction", "tip_closure_span")
 
 
 def _int_list(sec: Section, key: str, n: int, lo: int, hi: int):
@@ -108,6 +110,8 @@ def mesh_options(case: Case | None, *, panels: tuple[int, int] | None = None,
             "wake_ultimate_pitch_ratio", default=opts.wake_ultimate_pitch_ratio, ge=0.2, le=5.0)
         changes["wake_contraction"] = sec.number("wake_contraction",
                                                  default=opts.wake_contraction, ge=0.0, le=0.3)
+        changes["tip_closure_span"] = sec.number("tip_closure_span",
+                                                 default=opts.tip_closure_span, ge=0.0, le=0.2)
         sec.finish()
         opts = opts.replace(**changes)
     if panels is not None:
