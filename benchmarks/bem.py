@@ -13,7 +13,10 @@ the default mesh. Reports, measured in one run on this machine:
   ``lapack_solve_seconds``: numpy.linalg.solve (LAPACK gesv) of a matrix of the same size;
 * ``ns_per_panel_pair``: body + wake assembly wall time / (field points x all source and
   doublet panels of all blades, wake included);
-* ``peak_rss_mb``: peak resident memory of the process.
+* ``peak_rss_mb``: peak resident memory of the process;
+* with ``--profile``, ``stage_seconds``: compiled wall time of each stage (best of 3) at the
+  last J of the curve: body far and near passes, LU, body and wake pair searches, wake far
+  and near passes, and the flow solve with the pressure Kutta.
 """
 
 from __future__ import annotations
@@ -28,8 +31,8 @@ import numpy as np
 from _report import report
 
 import diffprop  # noqa: F401
+from diffprop.bem import influence, solver
 from diffprop.bem import openwater as ow
-from diffprop.bem import solver
 from diffprop.geometry.mesh import MeshOptions
 from diffprop.io.case import load_case
 from diffprop.io.openwater_case import load_openwater_case
@@ -43,6 +46,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="default mesh instead of PROPAN's")
     ap.add_argument("--json", default=None, metavar="FILE")
     ap.add_argument("--wake", default=None, choices=("aligned", "undisturbed"))
+    ap.add_argument("--profile", action="store_true", help="also time each stage")
     args = ap.parse_args(argv)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -111,8 +115,59 @@ def main(argv=None) -> int:
         "assembly_seconds": asm_s, "ns_per_panel_pair": asm_s / pairs * 1e9,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
+    if args.profile:
+        out["stage_seconds"] = stage_seconds(model, p, j, owc, settings)
     report(out, args.json)
     return 0
+
+
+def _best_of(fn, repeats=3):
+    jax.block_until_ready(fn())
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        jax.block_until_ready(fn())
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def stage_seconds(model, point, j, owc, settings) -> dict:
+    """Compiled wall time of each stage at one J (best of 3): where a curve's time goes."""
+    body0 = ow._body(model.mesh, None)
+    wake_body = ow._body(model.mesh, point.wake_nodes)
+    panels = solver.body_panels(body0)
+    pts = panels.centroids
+    body_corners = solver._copies(panels.corners, body0.blades)
+    wake_corners = solver._grouped_wake(wake_body)
+    near_b = model.near.body
+    near_w = ow._wake_near(model, point.wake_nodes)
+    groups_w = wake_corners.shape[0] * wake_corners.shape[1]
+
+    def far(c, groups, source):
+        return jax.jit(lambda p, c: influence._far_matrices(
+            p, influence.panel_geometry(c.reshape(-1, 4, 3)), groups, source, None))
+
+    def near(source):
+        return jax.jit(lambda p, c, n: influence._near_corrections(
+            p, influence.panel_geometry(c.reshape(-1, 4, 3)), n, source, 1024))
+
+    far_b, far_w = far(body_corners, body0.blades, True), far(wake_corners, groups_w, False)
+    near_bf, near_wf = near(True), near(False)
+    lu = jax.jit(solver.factorise)
+    kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
+              max_iterations=settings.kutta_max_iterations, friction=settings.friction)
+    jj = jax.numpy.asarray(float(j))
+    return {
+        "body_far": _best_of(lambda: far_b(pts, body_corners)),
+        "body_near": _best_of(lambda: near_bf(pts, body_corners, near_b)),
+        "body_lu": _best_of(lambda: lu(model.matrices.dipole).lu),
+        "body_pair_search": _best_of(lambda: solver.body_near_pairs(body0).valid),
+        "wake_far": _best_of(lambda: far_w(pts, wake_corners)),
+        "wake_near": _best_of(lambda: near_wf(pts, wake_corners, near_w)),
+        "wake_pair_search": _best_of(lambda: ow._wake_near(model, point.wake_nodes).valid),
+        "solve_with_wake": _best_of(lambda: ow._solve_with_wake(
+            model, point.wake_nodes, near_w, jj, owc.conditions, **kw)[1].thrust_coefficient),
+    }
 
 
 if __name__ == "__main__":

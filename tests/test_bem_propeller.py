@@ -127,7 +127,9 @@ def test_tip_strips_follow_the_elliptic_closure_at_heavy_loading(design_point, d
     root (Gamma -0.001 against 0.027 one strip inboard; KT 0.2754 instead of about 0.288, and
     0.2874 or 0.2763 depending on the chordwise spacing). The tip closure now covers the outer
     1.25 % of the span (two strips here): their jumps are ratio x the anchor's (to round-off,
-    it is one of the residual equations) and the circulation falls monotonically to the tip."""
+    it is one of the residual equations), the circulation falls monotonically to the tip, and
+    the closed strips' pressure stays below 1.5 x the anchor strip's peak (their perturbation
+    velocity is the anchor's; before, Cp_n -150 here and -3.6e4 on 20 x 48)."""
     import jax.numpy as jnp
 
     from diffprop.geometry.mesh import tip_closure_strips
@@ -147,6 +149,12 @@ def test_tip_strips_follow_the_elliptic_closure_at_heavy_loading(design_point, d
     ratio = np.sqrt((s[-1] - mid[-k:]) / (s[-1] - mid[-k - 1]))
     np.testing.assert_allclose(g[-k:], ratio * g[-k - 1], rtol=1e-9)
     assert float(jnp.asarray(p.forces.thrust_coefficient)) > 0.28
+    # the closed strips' perturbation velocity is the anchor's (surface_velocity), so their
+    # pressure stays of the anchor's size (it was Cp -3.6e4 on 20 x 48, -150 here)
+    nc, mc = model.mesh.chordwise_panels, model.mesh.radial_panels
+    pressure = np.asarray(p.flow.pressure[: 2 * nc * mc]).reshape(2 * nc, mc)
+    anchor_peak = np.max(np.abs(pressure[:, -k - 1]))
+    assert np.max(np.abs(pressure[:, -k:])) < 1.5 * anchor_peak
 
 
 @pytest.mark.slow

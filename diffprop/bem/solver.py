@@ -268,8 +268,10 @@ class FlowSolution:
 
 
 def _surface_flow(body: BemBody, panels, phi, inflow, density):
+    frozen = (int(body.tip_closure),) if body.lifting else ()
     vel = surface_velocity(split_patches(phi, body), split_patches(panels.centroids, body),
-                           split_patches(panels.normals, body), split_patches(inflow, body))
+                           split_patches(panels.normals, body), split_patches(inflow, body),
+                           frozen_tip_rows=frozen)
     vel = jnp.concatenate([v.reshape(-1, 3) for v in vel], axis=0)
     pressure = 0.5 * density * (jnp.sum(inflow**2, -1) - jnp.sum(vel**2, -1))
     return vel, pressure

@@ -74,12 +74,36 @@ def tangential_gradient(values, centroids, normals):
     return (d1[..., None] * t2_x_n + d2[..., None] * n_x_t1) / det
 
 
-def surface_velocity(potential_patches, centroid_patches, normal_patches, inflow_patches):
-    """Total velocity V = V_in,t + grad_s phi on each patch (lists of per-patch arrays)."""
+def freeze_tip_rows(gradient, normals, rows: int):
+    """Replace the gradient on the last ``rows`` grid rows (axis 1) by that of the row just
+    inside them, projected on each panel's tangent plane (see :func:`surface_velocity`)."""
+    if rows <= 0:
+        return gradient
+    anchor = gradient[:, -rows - 1:-rows]                          # (I, 1, 3)
+    n = normals[:, -rows:]
+    tip = anchor - jnp.sum(anchor * n, axis=-1, keepdims=True) * n
+    return jnp.concatenate([gradient[:, :-rows], tip], axis=1)
+
+
+def surface_velocity(potential_patches, centroid_patches, normal_patches, inflow_patches,
+                     frozen_tip_rows=()):
+    """Total velocity V = V_in,t + grad_s phi on each patch (lists of per-patch arrays).
+
+    ``frozen_tip_rows``: per patch, the number of outer grid rows (axis 1, the blade's tip
+    strips under the pressure-Kutta tip closure) whose perturbation velocity is taken from the
+    row just inside them instead of their own finite differences. Toward a tip of vanishing
+    chord the chordwise and spanwise grid lines become parallel near the leading and trailing
+    edges (metric determinant 0.02), the spanwise difference there is one-sided, and potential
+    flow round the sharp tip edge is singular: the last strip's Cp reached -3.6e4 (n^2 D^2
+    scale) on DTMB 4119 20 x 48 at J = 0.5, and its panels alone moved KT by -0.010 .. +0.021
+    on meshes that differ only in the radial count. The real flow separates there into the tip
+    vortex and does not carry that suction.
+    """
     out = []
-    for phi, c, n, vin in zip(potential_patches, centroid_patches, normal_patches,
-                              inflow_patches, strict=True):
-        g = tangential_gradient(phi, c, n)
+    rows = tuple(frozen_tip_rows) + (0,) * (len(potential_patches) - len(frozen_tip_rows))
+    for phi, c, n, vin, k in zip(potential_patches, centroid_patches, normal_patches,
+                                 inflow_patches, rows, strict=True):
+        g = freeze_tip_rows(tangential_gradient(phi, c, n), n, int(k))
         vin_t = vin - jnp.sum(vin * n, axis=-1, keepdims=True) * n
         out.append(vin_t + g)
     return out
