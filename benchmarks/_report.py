@@ -4,12 +4,14 @@ import json
 
 
 def report(out: dict, json_path: str | None) -> None:
-    width = max(len(k) for k in out) + 2
+    names = [f"{k}.{sub}" if isinstance(v, dict) else k
+             for k, v in out.items() for sub in (v if isinstance(v, dict) else [None])]
+    width = max(len(k) for k in names) + 2
     print(f"{'quantity':{width}s} value")
     for k, v in out.items():
         if isinstance(v, dict):
             for sub, val in v.items():
-                print(f"{k + '.' + sub:{width + 20}s} {val:.4g}")
+                print(f"{k + '.' + sub:{width}s} {val:.4g}")
             continue
         print(f"{k:{width}s} {v:.4g}" if isinstance(v, float) else f"{k:{width}s} {v}")
     if json_path:
