@@ -451,3 +451,30 @@ def test_far_pass_custom_vjp_matches_autodiff():
     assert np.max(np.abs(a[0] - b[0])) <= 1e-12 * np.max(np.abs(b[0]))
     for x, y in zip(a[1], b[1], strict=True):
         assert np.max(np.abs(x - y)) <= 1e-12 * max(np.max(np.abs(y)), 1e-300)
+
+
+def test_grouped_wake_far_pass_custom_vjp_matches_generic_ad(monkeypatch):
+    """The many-group far pass (the wake's per-strip sums) has its own VJP, whose reverse pass
+    runs in row blocks of about PAIRS_PER_CHUNK pairs whatever the forward chunk. With both
+    chunk sizes shrunk so that the forward has 3 chunks and the reverse 6 blocks (padding in
+    both), the gradient of a weighted sum of D w.r.t. points and corners equals generic AD
+    of the plain kernels (``forward_mode_kernels``) to round-off (1e-12 relative)."""
+    rng = np.random.default_rng(5)
+    groups, n = 12, 3                      # > _UNROLLED_GROUPS: the grouped path
+    corners = jnp.asarray(rng.normal(size=(groups, n, 4, 3)) * 0.2
+                          + rng.normal(size=(groups, n, 1, 3)) * 2)
+    pts = jnp.asarray(rng.normal(size=(11, 3)) * 2)
+    w = jnp.asarray(rng.normal(size=(11, n)))
+    far_only = inf.find_near_pairs(pts, corners, near_factor=1e-3, far_factor=2e-3)
+
+    def f(p, c):
+        return jnp.sum(w * inf.doublet_matrix(p, c, near=far_only))
+
+    monkeypatch.setattr(inf, "PAIRS_PER_CHUNK", 2 * groups * n)
+    monkeypatch.setattr(inf, "GROUPED_PAIRS_PER_CHUNK", 4 * groups * n)
+    custom = jax.grad(f, argnums=(0, 1))(pts, corners)
+    with inf.forward_mode_kernels():
+        plain = jax.grad(f, argnums=(0, 1))(pts, corners)
+    for a, b in zip(custom, plain, strict=True):
+        scale = float(np.max(np.abs(np.asarray(b))))
+        assert float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) <= 1e-12 * scale

@@ -84,6 +84,10 @@ NEAR_LIST_MARGIN = 0.15
 PLANE_TOL = 1e-10
 #: default number of (field point, panel) pairs per chunk of the far-field pass
 PAIRS_PER_CHUNK = 1 << 20
+#: chunk size of the far pass for many-group matrices (the wake: the per-strip sums are one
+#: matmul per chunk, which runs better with more rows; PROPAN-size wake far pass 0.45 s at
+#: 2^20 pairs per chunk, 0.35-0.37 s at 2^22)
+GROUPED_PAIRS_PER_CHUNK = 1 << 22
 
 
 # --------------------------------------------------------------------------- helpers
@@ -840,6 +844,57 @@ def _far_doublet_pairs_bwd(res, g_d):
 _far_doublet_pairs.defvjp(_far_doublet_pairs_fwd, _far_doublet_pairs_bwd)
 
 
+@partial(jax.custom_vjp, nondiff_argnums=(2, 3))
+def _grouped_doublet_far(points, flat, groups, rows):
+    """Far-form D of points ``(M, 3)`` (M a multiple of ``rows``) summed over ``groups`` groups
+    of the panels (the wake strips), in forward chunks of ``rows`` points.
+
+    Custom VJP, independent of the forward chunking: the reverse pass recomputes the pairs in
+    row blocks of about ``PAIRS_PER_CHUNK`` pairs (it materialises some fifteen (B, P) arrays,
+    which the large forward chunks would push out of the cache), with the group sum's
+    transpose (the cotangent of every panel of a strip is the strip's) and the far form's
+    hand-written VJP. Forward chunks of ``GROUPED_PAIRS_PER_CHUNK`` halve the wake's far pass
+    at PROPAN's panel counts; the same chunks under generic reverse mode made the default-mesh
+    gradient 1.16 -> 1.37 s and the 4 000-panel one 6.8 -> 8.2 s.
+    """
+    m = points.shape[0]
+
+    def block(pts):
+        return _group_sum(_far_pairs_forward(pts, flat)[1], groups)
+
+    out = jax.lax.map(block, points.reshape(m // rows, rows, 3))
+    return out.reshape(m, out.shape[-1])
+
+
+def _grouped_doublet_far_fwd(points, flat, groups, rows):
+    return _grouped_doublet_far(points, flat, groups, rows), (points, flat)
+
+
+def _grouped_doublet_far_bwd(groups, rows, res, g):
+    points, flat = res
+    m, n = g.shape
+    p = flat[0].shape[0]
+    rb = max(1, min(m, PAIRS_PER_CHUNK // max(1, p)))
+    nblk = -(-m // rb)
+    pad = nblk * rb - m
+    if pad:     # padding rows carry zero cotangents; every cotangent is linear in them
+        points = jnp.concatenate([points, jnp.broadcast_to(points[:1], (pad, 3))])
+        g = jnp.concatenate([g, jnp.zeros((pad, n), g.dtype)])
+
+    def step(acc, args):
+        x, gb = args
+        g_points, g_flat = _far_bwd(x, flat, None, jnp.tile(gb, (1, groups)))
+        return tuple(a + f for a, f in zip(acc, g_flat, strict=True)), g_points
+
+    init = tuple(jnp.zeros_like(f) for f in flat)
+    g_flat, g_points = jax.lax.scan(step, init, (points.reshape(nblk, rb, 3),
+                                                 g.reshape(nblk, rb, n)))
+    return g_points.reshape(nblk * rb, 3)[:m], g_flat
+
+
+_grouped_doublet_far.defvjp(_grouped_doublet_far_fwd, _grouped_doublet_far_bwd)
+
+
 def _group_sum(values, groups):
     """``(B, G*N) -> (B, N)`` summed over many groups of few columns (wake strips).
 
@@ -859,19 +914,24 @@ def _group_sum(values, groups):
 _UNROLLED_GROUPS = 8
 
 
-def _default_batch(n_pairs_per_point, n_points):
-    return int(max(1, min(n_points, PAIRS_PER_CHUNK // max(1, n_pairs_per_point))))
+def _default_batch(n_pairs_per_point, n_points, pairs_per_chunk=PAIRS_PER_CHUNK):
+    return int(max(1, min(n_points, pairs_per_chunk // max(1, n_pairs_per_point))))
 
 
 def _far_matrices(points, geom, groups, want_source, batch_size):
     soa = _panel_soa(geom)
     m = points.shape[0]
     p = geom.area.shape[0]
-    b = _default_batch(p, m) if batch_size is None else int(batch_size)
+    chunk = PAIRS_PER_CHUNK if groups <= _UNROLLED_GROUPS else GROUPED_PAIRS_PER_CHUNK
+    b = _default_batch(p, m, chunk) if batch_size is None else int(batch_size)
     b = max(1, min(b, m))
     nb = -(-m // b)
     pad = nb * b - m
     padded = jnp.concatenate([points, jnp.broadcast_to(points[:1], (pad, 3))]) if pad else points
+
+    if groups > _UNROLLED_GROUPS and not want_source and _use_custom_vjp():
+        d = _grouped_doublet_far(padded, _flat_soa(soa), groups, b)
+        return None, d[:m]
 
     if groups <= _UNROLLED_GROUPS:
         n_cols = p // groups

@@ -164,17 +164,29 @@ def body_near_pairs(body: BemBody, size=None):
     """Pair list for the exact near-field body integrals (all blade copies grouped).
 
     ``size``: optional padded length (to reuse a compiled program)."""
+    centroids, corners = _body_search_geometry(body)
+    return _stable(influence.find_near_pairs(centroids, corners, size=size))
+
+
+@jax.jit
+def _body_search_geometry(body: BemBody):
     panels = body_panels(body)
-    return _stable(influence.find_near_pairs(panels.centroids,
-                                             _copies(panels.corners, body.blades), size=size))
+    return panels.centroids, _copies(panels.corners, body.blades)
+
+
+@jax.jit
+def _wake_search_geometry(body: BemBody):
+    # compiled: op-by-op evaluation of the panel geometry took 0.05 s of the 0.15 s search
+    # at PROPAN's panel counts, once per J and per rebuilt list in the wake alignment
+    return body_panels(body).centroids, _grouped_wake(body)
 
 
 def wake_near_pairs(body: BemBody, size=None):
     """Pair list for the exact near-field wake integrals (all copies grouped), or None."""
     if not body.lifting:
         return None
-    panels = body_panels(body)
-    return _stable(influence.find_near_pairs(panels.centroids, _grouped_wake(body), size=size))
+    centroids, wake_corners = _wake_search_geometry(body)
+    return _stable(influence.find_near_pairs(centroids, wake_corners, size=size))
 
 
 def pair_list_size(pairs, growth: float = 1.25) -> int:
