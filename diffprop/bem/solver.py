@@ -22,7 +22,8 @@ jumps (a Woodbury-type low-rank update). The Kutta condition then is an MC x MC 
 
 * linear (Morino) Kutta:  Delta phi = phi_back - phi_face      (a linear MC x MC solve);
 * pressure Kutta: p_back = p_face on the trailing-edge panels of every strip (at a closed
-  propeller tip the last strip follows the elliptic tip loading instead), solved by
+  propeller tip the ``tip_closure`` outer strips follow the elliptic tip loading instead, and
+  take the perturbation velocity of the strip inside them), solved by
   Newton's method with the exact Jacobian (jax.jacfwd), from the Morino solution; the
   iteration reports whether it converged. Under differentiation it is treated by the
   implicit function theorem (``jax.lax.custom_root``), not by unrolling.
