@@ -143,7 +143,7 @@ def stage_seconds(model, point, j, owc, settings) -> dict:
     near_w = ow._wake_near(model, point.wake_nodes)
     groups_w = wake_corners.shape[0] * wake_corners.shape[1]
 
-    def far(c, groups, source):
+    def far(groups, source):
         return jax.jit(lambda p, c: influence._far_matrices(
             p, influence.panel_geometry(c.reshape(-1, 4, 3)), groups, source, None))
 
@@ -151,7 +151,7 @@ def stage_seconds(model, point, j, owc, settings) -> dict:
         return jax.jit(lambda p, c, n: influence._near_corrections(
             p, influence.panel_geometry(c.reshape(-1, 4, 3)), n, source, 1024))
 
-    far_b, far_w = far(body_corners, body0.blades, True), far(wake_corners, groups_w, False)
+    far_b, far_w = far(body0.blades, True), far(groups_w, False)
     near_bf, near_wf = near(True), near(False)
     lu = jax.jit(solver.factorise)
     kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,

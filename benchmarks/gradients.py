@@ -104,11 +104,10 @@ def main(argv=None) -> int:
         fd_s = time.perf_counter() - t
         scale = np.max(np.abs(fd))
         max_rel = float((np.abs(g - fd) / np.maximum(np.abs(fd), 1e-3 * scale)).max())
-    m = mesh
     counts = mesh_stats(build_mesh(prop, ow.resolve_options(prop, mesh)))
     key_panels = counts["blade_panels_per_blade"] + counts["hub_panels_per_sector"]
     out = {
-        "mesh": f"{m.chordwise_panels}x{m.radial_panels}"
+        "mesh": f"{mesh.chordwise_panels}x{mesh.radial_panels}"
                 + (" (coarse)" if args.quick and not args.panels else ""),
         "key_panels": int(key_panels), "variables": int(n),
         "wake_pitch": args.wake, "setup_seconds": setup_s,

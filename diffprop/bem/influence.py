@@ -922,14 +922,16 @@ def _far_matrices(points, geom, groups, want_source, batch_size):
     soa = _panel_soa(geom)
     m = points.shape[0]
     p = geom.area.shape[0]
-    chunk = PAIRS_PER_CHUNK if groups <= _UNROLLED_GROUPS else GROUPED_PAIRS_PER_CHUNK
+    # the large chunks only where the grouped D-only pass (with its row-blocked VJP) runs
+    grouped = groups > _UNROLLED_GROUPS and not want_source
+    chunk = GROUPED_PAIRS_PER_CHUNK if grouped else PAIRS_PER_CHUNK
     b = _default_batch(p, m, chunk) if batch_size is None else int(batch_size)
     b = max(1, min(b, m))
     nb = -(-m // b)
     pad = nb * b - m
     padded = jnp.concatenate([points, jnp.broadcast_to(points[:1], (pad, 3))]) if pad else points
 
-    if groups > _UNROLLED_GROUPS and not want_source and _use_custom_vjp():
+    if grouped and _use_custom_vjp():
         d = _grouped_doublet_far(padded, _flat_soa(soa), groups, b)
         return None, d[:m]
 

@@ -346,7 +346,6 @@ def solve_flow(
         s_mid = 0.5 * (s_nodes[1:] + s_nodes[:-1])
         anchor = mc - k_tip - 1
         ratio = jnp.sqrt((s_nodes[-1] - s_mid[anchor + 1:]) / (s_nodes[-1] - s_mid[anchor]))
-    tip = jnp.arange(mc) > mc - k_tip - 1
 
     def residual(jump):
         phi = phi_b + influence_w @ jump
@@ -354,9 +353,8 @@ def solve_flow(
         pressure_jump = (p[back] - p[face]) / scale
         if not k_tip:
             return pressure_jump
-        closure = jnp.concatenate([jnp.zeros(mc - k_tip),
-                                   jump[anchor + 1:] - ratio * jump[anchor]])
-        return jnp.where(tip, closure / (jnp.max(jnp.abs(jump)) + 1e-30), pressure_jump)
+        closure = (jump[anchor + 1:] - ratio * jump[anchor]) / (jnp.max(jnp.abs(jump)) + 1e-30)
+        return jnp.concatenate([pressure_jump[:anchor + 1], closure])
 
     if kutta == "linear":
         jump = jump_linear
