@@ -2,11 +2,13 @@
 
     python benchmarks/mesh_convergence.py [--case dtmb4119] [--meshes 20,16 40,32]
         [--J 0.5,0.833] [--tip 1.0] [--radial-spacing cosine half-cosine]
-        [--reynolds 1e6 ...] [--friction-line ittc78] [--le-exponent 1.5] [--json FILE]
+        [--reynolds 1e6 ...] [--friction-line ittc78] [--le-exponent 1.5]
+        [--kutta linear] [--wake undisturbed] [--json FILE]
 
 For each mesh (NC chordwise panels per side, MC radial) and each J: KT, 10 KQ (viscous and
-inviscid), eta and the convergence flags, pressure Kutta and aligned wake from the undisturbed
-pitch, Re(0.7R) from the case or each of ``--reynolds``. Prints a table and writes JSON (a
+inviscid), eta and the convergence flags, with the case's solver settings (DTMB 4119: pressure
+Kutta and aligned wake from the undisturbed pitch) unless ``--kutta`` / ``--wake`` replace
+them, Re(0.7R) from the case or each of ``--reynolds``. Prints a table and writes JSON (a
 list of rows).
 """
 
@@ -43,12 +45,18 @@ def main(argv=None):
                          "MeshOptions rule, cosine-le = exponent 2)")
     ap.add_argument("--friction-line", default=None, choices=("ittc57", "ittc78"),
                     help="strip friction line (default: the case's)")
+    ap.add_argument("--kutta", default=None, choices=("pressure", "linear"),
+                    help="Kutta condition (default: the case's)")
+    ap.add_argument("--wake", default=None, choices=("aligned", "undisturbed"),
+                    help="wake pitch (default: the case's)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         case = load_case(args.case)
         prop, owc = load_propeller(case), load_openwater_case(case)
+    settings = dataclasses.replace(owc.settings, kutta=args.kutta or owc.settings.kutta,
+                                   wake_pitch=args.wake or owc.settings.wake_pitch)
     rows = []
     for spec in args.meshes:
         nc, mc = (int(v) for v in spec.split(","))
@@ -68,12 +76,13 @@ def main(argv=None):
                 cond = dataclasses.replace(owc.conditions, reynolds_07R=re,
                                            friction_line=(args.friction_line
                                                           or owc.conditions.friction_line))
-                p = ow.solve_point(model, j, cond, owc.settings)
+                p = ow.solve_point(model, j, cond, settings)
                 f = p.forces
                 rows.append({
                     "mesh": spec, "tip_r_R": tip, "radial_spacing": spacing,
                     "key_panels": int(model.matrices.dipole.shape[0]),
                     "J": j, "reynolds_07R": re, "friction_line": cond.friction_line,
+                    "kutta": settings.kutta, "wake_pitch": settings.wake_pitch,
                     "KT": float(f.thrust_coefficient),
                     "10KQ": 10 * float(f.torque_coefficient), "eta": float(f.efficiency),
                     "KT_inviscid": float(f.thrust_coefficient_inviscid),
