@@ -1,6 +1,7 @@
 """Benchmark of design gradients through the whole BEM (issue 5).
 
     python benchmarks/gradients.py [--quick] [--json FILE] [--panels NC,MC [--no-fd]]
+        [--breakdown]
 
 At the default mesh (``--quick``: a 10 x 8 coarse mesh), pressure Kutta, for the design
 space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in one run:
@@ -13,6 +14,11 @@ space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in o
 * ``max_rel_error``: per-variable AD vs central FD (step ``--fd-step`` of each bound width,
   default 1e-3, at a seeded random admissible design);
 * ``peak_rss_mb``.
+
+``--breakdown`` adds ``breakdown_gradient_seconds``: the gradient with the body matrices
+(A, S), the wake matrix W, or both held constant (``stop_gradient``), so the differences are
+the reverse passes of the body and wake influence assembly in place (all four compiled from the
+same traced evaluation, timed interleaved, best of REPEATS).
 
 ``--panels NC,MC`` replaces the blade mesh (e.g. ``40,44``: 4 016 key panels, the issue's
 "about 4 000 body panels" memory check) and ``--no-fd`` skips the finite differences there.
@@ -49,6 +55,8 @@ def main(argv=None) -> int:
     ap.add_argument("--panels", default=None, metavar="NC,MC",
                     help="blade panels (chordwise per side, radial) instead of the preset")
     ap.add_argument("--no-fd", action="store_true", help="skip the finite differences")
+    ap.add_argument("--breakdown", action="store_true",
+                    help="also time the gradient with body / wake matrices held constant")
     ap.add_argument("--fd-step", type=float, default=1e-3,
                     help="central-difference step as a fraction of each bound width")
     args = ap.parse_args(argv)
@@ -104,6 +112,7 @@ def main(argv=None) -> int:
         fd_s = time.perf_counter() - t
         scale = np.max(np.abs(fd))
         max_rel = float((np.abs(g - fd) / np.maximum(np.abs(fd), 1e-3 * scale)).max())
+    breakdown = _breakdown(space, x, mesh, settings) if args.breakdown else None
     counts = mesh_stats(build_mesh(prop, ow.resolve_options(prop, mesh)))
     key_panels = counts["blade_panels_per_blade"] + counts["hub_panels_per_sector"]
     out = {
@@ -118,8 +127,52 @@ def main(argv=None) -> int:
         "fd_step": args.fd_step, "max_rel_error": max_rel,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
+    if breakdown:
+        out["breakdown_gradient_seconds"] = breakdown
     report(out, args.json)
     return 0
+
+
+def _breakdown(space, x, mesh, settings):
+    """Gradient seconds with the body matrices, the wake matrix or both held constant."""
+    from diffprop.bem import solver
+    from diffprop.design import evaluate as ev
+    from diffprop.design.parameterisation import to_propeller
+
+    conditions = ow.OpenWaterConditions(reynolds_07R=1e6)
+    options = ow.resolve_options(to_propeller(space, x), mesh)
+    model = ow.prepare(to_propeller(space, x), options)
+    point = ow.solve_point(model, 0.833, conditions, settings)
+    near_wake = ow._wake_near(model, point.wake_nodes)
+    body_fn, wake_fn = solver.assemble_body, solver.assemble_wake
+    held = {"none": (), "body_matrices": ("body",), "wake_matrix": ("wake",),
+            "both": ("body", "wake")}
+    grads = {}
+    try:
+        for name, which in held.items():
+            solver.assemble_body = (
+                (lambda *a, **k: jax.tree_util.tree_map(jax.lax.stop_gradient, body_fn(*a, **k)))
+                if "body" in which else body_fn)
+            solver.assemble_wake = ((lambda *a, **k: jax.lax.stop_gradient(wake_fn(*a, **k)))
+                                    if "wake" in which else wake_fn)
+
+            def eta(x, near_body, near_wake, pitch):
+                return ev._evaluate_body(space, x, near_body, near_wake, pitch,
+                                         jnp.asarray(0.833), conditions, settings,
+                                         options)["eta"]
+
+            g = jax.jit(jax.grad(eta))
+            jax.block_until_ready(g(x, model.near.body, near_wake, point.wake_pitch_m))
+            grads[name] = g
+    finally:
+        solver.assemble_body, solver.assemble_wake = body_fn, wake_fn
+    best = dict.fromkeys(grads, np.inf)
+    for _ in range(REPEATS):
+        for name, g in grads.items():
+            t = time.perf_counter()
+            jax.block_until_ready(g(x, model.near.body, near_wake, point.wake_pitch_m))
+            best[name] = min(best[name], time.perf_counter() - t)
+    return best
 
 
 if __name__ == "__main__":
