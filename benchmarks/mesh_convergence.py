@@ -45,7 +45,7 @@ def main(argv=None):
                          "MeshOptions rule, cosine-le = exponent 2)")
     ap.add_argument("--friction-line", default=None, choices=("ittc57", "ittc78"),
                     help="strip friction line (default: the case's)")
-    ap.add_argument("--kutta", default=None, choices=("pressure", "linear"),
+    ap.add_argument("--kutta", default=None, choices=("pressure", "linear", "pressure-te"),
                     help="Kutta condition (default: the case's)")
     ap.add_argument("--wake", default=None, choices=("aligned", "undisturbed"),
                     help="wake pitch (default: the case's)")

@@ -60,7 +60,7 @@ def _wing_cl(wing_system, alpha_deg, kutta):
     return float(lift / (0.5 * area)), sol
 
 
-@pytest.mark.parametrize("kutta", ["linear", "pressure"])
+@pytest.mark.parametrize("kutta", ["linear", "pressure", "pressure-te"])
 def test_elliptic_wing_lift_slope(wing_system, kutta):
     """Elliptic wing, AR = 8, 6 % thick: lift slope within 5 % of the lifting-line value
     2 pi AR / (AR + 2) (issue 4). Lifting-surface theory lies a few percent below lifting
@@ -73,7 +73,27 @@ def test_elliptic_wing_lift_slope(wing_system, kutta):
     assert abs(cl0) < 1e-6
     assert abs(slope / lifting_line - 1.0) < 0.05, slope / lifting_line
     assert bool(sol.kutta_converged)
-    if kutta == "pressure":
+    if kutta != "linear":
         assert float(sol.kutta_residual) < 1e-10
     # positive lift <=> positive jump phi_upper - phi_lower
     assert float(jnp.min(sol.wake_jump)) > 0.0
+
+
+def test_trailing_edge_extrapolation_recovers_the_edge_value(wing_system):
+    """"pressure-te" extrapolates each side's pressure from its last two panels linearly in
+    sqrt(s) to the edge (s the arc length from the trailing edge along the strip's mid-line).
+    A field p = 3 + 2 sqrt(s) must come back as 3 on every strip and side, tip strips of
+    vanishing chord included (to rounding, 1e-12). The weights are positive and finite, and
+    the two panels' centres computed independently here (from the panel grid of the face: rows
+    0, 1; of the back: rows 2 NC - 1, 2 NC - 2) confirm the row convention."""
+    body = wing_system[0]
+    w_face, w_back = (np.asarray(w) for w in solver.trailing_edge_extrapolation(body))
+    nodes = np.asarray(body.patches[0])
+    mid = 0.5 * (nodes[:, 1:] + nodes[:, :-1])
+    seg = np.linalg.norm(np.diff(mid, axis=0), axis=-1)          # (2 NC, MC)
+    for w, rows in ((w_face, (0, 1)), (w_back, (-1, -2))):
+        assert np.all(np.isfinite(w)) and np.all(w > 0)
+        s1 = 0.5 * seg[rows[0]]
+        s2 = seg[rows[0]] + 0.5 * seg[rows[1]]
+        p1, p2 = 3.0 + 2.0 * np.sqrt(s1), 3.0 + 2.0 * np.sqrt(s2)
+        np.testing.assert_allclose(p1 + w * (p1 - p2), 3.0, atol=1e-12)

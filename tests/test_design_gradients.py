@@ -69,6 +69,15 @@ def test_gradient_pressure_kutta_random_design():
                        seed=7, rtol=1e-5)
 
 
+def test_gradient_trailing_edge_pressure_kutta_random_design():
+    """Pressure Kutta at the trailing edge itself ("pressure-te": each side's pressure
+    extrapolated from its last two panels, with weights that move with the geometry), J = 0.6,
+    another random design: AD vs central FD along a random direction within 1e-5 (the same
+    noise and truncation budget as the centroid form above)."""
+    _directional_check(ow.SolverSettings(kutta="pressure-te", wake_pitch="undisturbed"), 0.6,
+                       seed=11, rtol=1e-5)
+
+
 def test_gradient_at_the_base_design():
     """The unmodified DTMB 4119 (x = 0: zero skew and rake columns, which the radial spline
     interpolates linearly in the data) at the design J = 0.833: AD vs central FD along a random

@@ -304,9 +304,11 @@ def solve_flow(
 ) -> FlowSolution:
     """Solve eq. (5) with the Kutta condition for the inflow ``V_in`` at the key centroids.
 
-    ``kutta``: "linear" (Morino) or "pressure" (iterative, equal pressure on both sides of
-    the trailing edge). ``tolerance`` is on the TE pressure jump normalised by the local
-    0.5 rho |V_in|^2.
+    ``kutta``: "linear" (Morino), "pressure" (iterative, equal pressure on the two
+    trailing-edge panels of each strip) or "pressure-te" (equal pressure at the trailing edge
+    itself: each side's pressure extrapolated from its last two panels, linear in the square
+    root of the arc length from the trailing edge, :func:`trailing_edge_extrapolation`).
+    ``tolerance`` is on the TE pressure jump normalised by the local 0.5 rho |V_in|^2.
     """
     panels = body_panels(body)
     sigma = -jnp.sum(inflow * panels.normals, axis=-1)
@@ -347,10 +349,21 @@ def solve_flow(
         anchor = mc - k_tip - 1
         ratio = jnp.sqrt((s_nodes[-1] - s_mid[anchor + 1:]) / (s_nodes[-1] - s_mid[anchor]))
 
+    if kutta == "pressure-te":
+        w_face, w_back = trailing_edge_extrapolation(body)
+
+        def te_pressures(p):
+            return (p[face] + w_face * (p[face] - p[face + mc]),
+                    p[back] + w_back * (p[back] - p[back - mc]))
+    else:
+        def te_pressures(p):
+            return p[face], p[back]
+
     def residual(jump):
         phi = phi_b + influence_w @ jump
         _, p = _surface_flow(body, panels, phi, inflow, density)
-        pressure_jump = (p[back] - p[face]) / scale
+        p_face, p_back = te_pressures(p)
+        pressure_jump = (p_back - p_face) / scale
         if not k_tip:
             return pressure_jump
         closure = (jump[anchor + 1:] - ratio * jump[anchor]) / (jnp.max(jnp.abs(jump)) + 1e-30)
@@ -361,14 +374,43 @@ def solve_flow(
         iters = jnp.asarray(0)
         res = jnp.max(jnp.abs(residual(jump)))
         converged = jnp.asarray(True)
-    elif kutta == "pressure":
+    elif kutta in ("pressure", "pressure-te"):
         jump, (iters, res) = _pressure_kutta(residual, jump_linear, tolerance, max_iterations)
         converged = res <= tolerance * 10.0
     else:
-        raise ValueError(f"kutta must be 'linear' or 'pressure', got {kutta!r}")
+        raise ValueError(f"kutta must be one of {KUTTA_CONDITIONS}, got {kutta!r}")
     phi = phi_b + influence_w @ jump
     vel, p = _surface_flow(body, panels, phi, inflow, density)
     return FlowSolution(phi, jump, sigma, vel, inflow, p, res, iters, converged)
+
+
+KUTTA_CONDITIONS = ("pressure", "linear", "pressure-te")
+
+
+def trailing_edge_extrapolation(body: BemBody):
+    """Weights w (MC,) per side with p_TE = p_1 + w (p_1 - p_2) for ``kutta = "pressure-te"``.
+
+    p_1, p_2 are the pressures of the last and last-but-one panels of the side, whose centres
+    lie at arc lengths s_1 < s_2 from the trailing edge along the strip's mid-line (the mean of
+    its two bounding grid lines). Near a trailing edge where the Kutta condition holds the
+    loading grows like sqrt(s) (thin-aerofoil theory: the flat-plate loading
+    ~ sqrt((1 - x)/x)), so p is extrapolated linearly in sqrt(s) to s = 0:
+    w = sqrt(s_1) / (sqrt(s_2) - sqrt(s_1)). Equal pressure at the panel centroids ("pressure")
+    imposes zero loading half a panel upstream of the edge, an error of order sqrt(h_TE) ~ 1/NC
+    on a cosine-type grid (docs/bem.md, mesh convergence). Arc lengths, not distances to the
+    edge: on a strip of vanishing chord (a wing tip) the second centroid can lie nearer the
+    edge's midpoint than the first.
+    """
+    nodes = body.patches[0]
+    mid = 0.5 * (nodes[:, 1:] + nodes[:, :-1])                 # (2 NC + 1, MC, 3)
+
+    def weight(first, second, third):
+        a = jnp.sqrt(jnp.sum((mid[second] - mid[first]) ** 2, axis=-1))
+        b = jnp.sqrt(jnp.sum((mid[third] - mid[second]) ** 2, axis=-1))
+        r1, r2 = jnp.sqrt(0.5 * a), jnp.sqrt(a + 0.5 * b)
+        return r1 / (r2 - r1)
+
+    return weight(0, 1, 2), weight(-1, -2, -3)
 
 
 def _pressure_kutta(residual, initial, tolerance, max_iterations):

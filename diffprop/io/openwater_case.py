@@ -73,7 +73,7 @@ def load_openwater_case(case: Case) -> OpenWaterCase:
     if case.has("bem"):
         b = case.section("bem")
         settings = SolverSettings(
-            kutta=b.choice("kutta", ("pressure", "linear"), default="pressure"),
+            kutta=b.choice("kutta", ("pressure", "linear", "pressure-te"), default="pressure"),
             wake_pitch=b.choice("wake_pitch", ("aligned", "undisturbed"), default="aligned"),
             wake_pitch_floor=b.number("wake_pitch_floor", default=0.5, ge=0.05, le=1.0),
         )
