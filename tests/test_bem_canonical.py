@@ -97,3 +97,24 @@ def test_trailing_edge_extrapolation_recovers_the_edge_value(wing_system):
         s2 = seg[rows[0]] + 0.5 * seg[rows[1]]
         p1, p2 = 3.0 + 2.0 * np.sqrt(s1), 3.0 + 2.0 * np.sqrt(s2)
         np.testing.assert_allclose(p1 + w * (p1 - p2), 3.0, atol=1e-12)
+
+
+def test_case_key_selects_the_kutta_form():
+    """``[bem] kutta`` accepts the three forms and rejects anything else with a one-line error
+    naming the file, the key and the allowed values."""
+    import tomllib
+
+    from diffprop.errors import CaseError
+    from diffprop.io.case import builtin_case_path, case_from_dict
+    from diffprop.io.openwater_case import load_openwater_case
+
+    path = builtin_case_path("dtmb4119")
+    with open(path, "rb") as fh:
+        data = tomllib.load(fh)
+    for form in ("pressure", "linear", "pressure-te"):
+        case = case_from_dict({**data, "bem": {"kutta": form}}, path)
+        assert load_openwater_case(case).settings.kutta == form
+    with pytest.raises(CaseError) as err:
+        load_openwater_case(case_from_dict({**data, "bem": {"kutta": "edge"}}, path))
+    msg = str(err.value)
+    assert "\n" not in msg and "kutta" in msg and "pressure-te" in msg and "dtmb4119" in msg
