@@ -3,7 +3,7 @@
     python benchmarks/mesh_convergence.py [--case dtmb4119] [--meshes 20,16 40,32]
         [--J 0.5,0.833] [--tip 1.0] [--radial-spacing cosine half-cosine]
         [--reynolds 1e6 ...] [--friction-line ittc78] [--le-exponent 1.5]
-        [--kutta linear] [--wake undisturbed] [--json FILE]
+        [--kutta linear] [--wake undisturbed] [--tip-closure-span 0.05] [--json FILE]
 
 For each mesh (NC chordwise panels per side, MC radial) and each J: KT, 10 KQ (viscous and
 inviscid), eta and the convergence flags, with the case's solver settings (DTMB 4119: pressure
@@ -49,6 +49,8 @@ def main(argv=None):
                     help="Kutta condition (default: the case's)")
     ap.add_argument("--wake", default=None, choices=("aligned", "undisturbed"),
                     help="wake pitch (default: the case's)")
+    ap.add_argument("--tip-closure-span", type=float, default=MeshOptions().tip_closure_span,
+                    help="span fraction of the elliptic tip closure (MeshOptions)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     with warnings.catch_warnings():
@@ -70,7 +72,8 @@ def main(argv=None):
                 chordwise = tuple(float(v) for v in x)
             model = ow.prepare(prop, MeshOptions(chordwise_panels=nc, radial_panels=mc,
                                                  tip_r_R=tip, radial_spacing=spacing,
-                                                 chordwise_spacing=chordwise))
+                                                 chordwise_spacing=chordwise,
+                                                 tip_closure_span=args.tip_closure_span))
             for j, re in ((float(v), re) for v in args.J.split(",")
                           for re in (args.reynolds or [owc.conditions.reynolds_07R])):
                 cond = dataclasses.replace(owc.conditions, reynolds_07R=re,
@@ -83,6 +86,7 @@ def main(argv=None):
                     "key_panels": int(model.matrices.dipole.shape[0]),
                     "J": j, "reynolds_07R": re, "friction_line": cond.friction_line,
                     "kutta": settings.kutta, "wake_pitch": settings.wake_pitch,
+                    "tip_closure_span": args.tip_closure_span,
                     "KT": float(f.thrust_coefficient),
                     "10KQ": 10 * float(f.torque_coefficient), "eta": float(f.efficiency),
                     "KT_inviscid": float(f.thrust_coefficient_inviscid),
