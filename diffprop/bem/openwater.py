@@ -69,7 +69,7 @@ class OpenWaterConditions:
 
 @dataclasses.dataclass(frozen=True)
 class SolverSettings:
-    kutta: str = "pressure"                 # "pressure" or "linear"
+    kutta: str = "pressure"                 # "pressure", "linear" or "pressure-te"
     wake_pitch: str = "aligned"             # "aligned" or "undisturbed"
     wake_pitch_floor: float = 0.5           # fraction of the blade pitch
     kutta_tolerance: float = 1e-12

@@ -25,7 +25,9 @@ jumps (a Woodbury-type low-rank update). The Kutta condition then is an MC x MC 
   propeller tip the ``tip_closure`` outer strips follow the elliptic tip loading instead, and
   take the perturbation velocity of the strip inside them), solved by
   Newton's method with the exact Jacobian (jax.jacfwd), from the Morino solution; the
-  iteration reports whether it converged. Under differentiation it is treated by the
+  iteration reports whether it converged. ``"pressure-te"`` makes the pressures equal at the
+  trailing edge itself, each side extrapolated from its last two panels
+  (:func:`trailing_edge_extrapolation`). Under differentiation it is treated by the
   implicit function theorem (``jax.lax.custom_root``), not by unrolling.
 
 The large linear solves use ``jax.lax.custom_linear_solve`` with the LU factors (held out
