@@ -44,6 +44,7 @@ from diffprop.geometry.mesh import MeshOptions, build_mesh, mesh_stats
 from diffprop.io.case import load_case
 from diffprop.io.propeller import load_propeller
 
+J_DESIGN = 0.833   # DTMB 4119's design advance ratio, where every timing is taken
 REPEATS = 5      # timed calls of the forward and the gradient (best one reported)
 
 
@@ -77,8 +78,9 @@ def main(argv=None) -> int:
     # tests/test_design_gradients.py)
     x = jnp.asarray(lo + (hi - lo) * np.random.default_rng(7).uniform(0.3, 0.7, lo.size))
     t = time.perf_counter()
-    f = open_water_function(space, 0.833, mesh_options=mesh, settings=settings, x_ref=x,
-                            conditions=ow.OpenWaterConditions(reynolds_07R=1e6))
+    conditions = ow.OpenWaterConditions(reynolds_07R=1e6)
+    f = open_water_function(space, J_DESIGN, mesh_options=mesh, settings=settings, x_ref=x,
+                            conditions=conditions)
     setup_s = time.perf_counter() - t
     eta = lambda x: f(x)["eta"]
     grad = jax.grad(eta)
@@ -112,7 +114,7 @@ def main(argv=None) -> int:
         fd_s = time.perf_counter() - t
         scale = np.max(np.abs(fd))
         max_rel = float((np.abs(g - fd) / np.maximum(np.abs(fd), 1e-3 * scale)).max())
-    breakdown = _breakdown(space, x, mesh, settings) if args.breakdown else None
+    breakdown = _breakdown(space, x, mesh, settings, conditions) if args.breakdown else None
     counts = mesh_stats(build_mesh(prop, ow.resolve_options(prop, mesh)))
     key_panels = counts["blade_panels_per_blade"] + counts["hub_panels_per_sector"]
     out = {
@@ -133,16 +135,15 @@ def main(argv=None) -> int:
     return 0
 
 
-def _breakdown(space, x, mesh, settings):
+def _breakdown(space, x, mesh, settings, conditions):
     """Gradient seconds with the body matrices, the wake matrix or both held constant."""
     from diffprop.bem import solver
     from diffprop.design import evaluate as ev
     from diffprop.design.parameterisation import to_propeller
 
-    conditions = ow.OpenWaterConditions(reynolds_07R=1e6)
     options = ow.resolve_options(to_propeller(space, x), mesh)
     model = ow.prepare(to_propeller(space, x), options)
-    point = ow.solve_point(model, 0.833, conditions, settings)
+    point = ow.solve_point(model, J_DESIGN, conditions, settings)
     near_wake = ow._wake_near(model, point.wake_nodes)
     body_fn, wake_fn = solver.assemble_body, solver.assemble_wake
     held = {"none": (), "body_matrices": ("body",), "wake_matrix": ("wake",),
@@ -158,7 +159,7 @@ def _breakdown(space, x, mesh, settings):
 
             def eta(x, near_body, near_wake, pitch):
                 return ev._evaluate_body(space, x, near_body, near_wake, pitch,
-                                         jnp.asarray(0.833), conditions, settings,
+                                         jnp.asarray(J_DESIGN), conditions, settings,
                                          options)["eta"]
 
             g = jax.jit(jax.grad(eta))

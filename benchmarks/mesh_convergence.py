@@ -24,6 +24,7 @@ import numpy as np
 
 import diffprop  # noqa: F401  (float64)
 from diffprop.bem import openwater as ow
+from diffprop.bem.solver import KUTTA_CONDITIONS
 from diffprop.geometry.mesh import MeshOptions
 from diffprop.io.case import load_case
 from diffprop.io.openwater_case import load_openwater_case
@@ -45,7 +46,7 @@ def main(argv=None):
                          "MeshOptions rule, cosine-le = exponent 2)")
     ap.add_argument("--friction-line", default=None, choices=("ittc57", "ittc78"),
                     help="strip friction line (default: the case's)")
-    ap.add_argument("--kutta", default=None, choices=("pressure", "linear", "pressure-te"),
+    ap.add_argument("--kutta", default=None, choices=KUTTA_CONDITIONS,
                     help="Kutta condition (default: the case's)")
     ap.add_argument("--wake", default=None, choices=("aligned", "undisturbed"),
                     help="wake pitch (default: the case's)")

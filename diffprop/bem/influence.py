@@ -914,16 +914,18 @@ def _group_sum(values, groups):
 _UNROLLED_GROUPS = 8
 
 
-def _default_batch(n_pairs_per_point, n_points, pairs_per_chunk=PAIRS_PER_CHUNK):
-    return int(max(1, min(n_points, pairs_per_chunk // max(1, n_pairs_per_point))))
+def _default_batch(n_pairs_per_point, n_points, pairs_per_chunk=None):
+    chunk = PAIRS_PER_CHUNK if pairs_per_chunk is None else pairs_per_chunk
+    return int(max(1, min(n_points, chunk // max(1, n_pairs_per_point))))
 
 
 def _far_matrices(points, geom, groups, want_source, batch_size):
     soa = _panel_soa(geom)
     m = points.shape[0]
     p = geom.area.shape[0]
-    # the large chunks only where the grouped D-only pass (with its row-blocked VJP) runs
-    grouped = groups > _UNROLLED_GROUPS and not want_source
+    # the large chunks only where the grouped D-only pass with its row-blocked VJP runs (under
+    # forward_mode_kernels the plain pass may still be transposed, e.g. by custom_root)
+    grouped = groups > _UNROLLED_GROUPS and not want_source and _use_custom_vjp()
     chunk = GROUPED_PAIRS_PER_CHUNK if grouped else PAIRS_PER_CHUNK
     b = _default_batch(p, m, chunk) if batch_size is None else int(batch_size)
     b = max(1, min(b, m))
@@ -931,7 +933,7 @@ def _far_matrices(points, geom, groups, want_source, batch_size):
     pad = nb * b - m
     padded = jnp.concatenate([points, jnp.broadcast_to(points[:1], (pad, 3))]) if pad else points
 
-    if grouped and _use_custom_vjp():
+    if grouped:
         d = _grouped_doublet_far(padded, _flat_soa(soa), groups, b)
         return None, d[:m]
 

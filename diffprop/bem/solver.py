@@ -292,6 +292,10 @@ def _surface_flow(body: BemBody, panels, phi, inflow, density):
     return vel, pressure
 
 
+#: the Kutta conditions of :func:`solve_flow` (``[bem] kutta``)
+KUTTA_CONDITIONS = ("pressure", "linear", "pressure-te")
+
+
 def solve_flow(
     body: BemBody,
     matrices: BodyMatrices,
@@ -386,9 +390,6 @@ def solve_flow(
     return FlowSolution(phi, jump, sigma, vel, inflow, p, res, iters, converged)
 
 
-KUTTA_CONDITIONS = ("pressure", "linear", "pressure-te")
-
-
 def trailing_edge_extrapolation(body: BemBody):
     """Weights w (MC,) per side with p_TE = p_1 + w (p_1 - p_2) for ``kutta = "pressure-te"``.
 
@@ -398,10 +399,10 @@ def trailing_edge_extrapolation(body: BemBody):
     loading grows like sqrt(s) (thin-aerofoil theory: the flat-plate loading
     ~ sqrt((1 - x)/x)), so p is extrapolated linearly in sqrt(s) to s = 0:
     w = sqrt(s_1) / (sqrt(s_2) - sqrt(s_1)). Equal pressure at the panel centroids ("pressure")
-    imposes zero loading half a panel upstream of the edge, an error of order sqrt(h_TE) ~ 1/NC
-    on a cosine-type grid (docs/bem.md, mesh convergence). Arc lengths, not distances to the
-    edge: on a strip of vanishing chord (a wing tip) the second centroid can lie nearer the
-    edge's midpoint than the first.
+    imposes zero loading half a panel upstream of the edge, which unloads the aft chord by an
+    amount that shrinks with the trailing-edge panel (docs/bem.md, mesh convergence). Arc
+    lengths, not distances to the edge: on a strip of vanishing chord (a wing tip) the second
+    centroid can lie nearer the edge's midpoint than the first.
     """
     nodes = body.patches[0]
     mid = 0.5 * (nodes[:, 1:] + nodes[:, :-1])                 # (2 NC + 1, MC, 3)

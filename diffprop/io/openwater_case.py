@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from diffprop.bem.cavitation import CavitationConditions
 from diffprop.bem.forces import FRICTION_LINES
 from diffprop.bem.openwater import OpenWaterConditions, SolverSettings
+from diffprop.bem.solver import KUTTA_CONDITIONS
 from diffprop.errors import CaseError
 from diffprop.fluid.water import water_properties
 from diffprop.io.case import Case
@@ -73,7 +74,7 @@ def load_openwater_case(case: Case) -> OpenWaterCase:
     if case.has("bem"):
         b = case.section("bem")
         settings = SolverSettings(
-            kutta=b.choice("kutta", ("pressure", "linear", "pressure-te"), default="pressure"),
+            kutta=b.choice("kutta", KUTTA_CONDITIONS, default="pressure"),
             wake_pitch=b.choice("wake_pitch", ("aligned", "undisturbed"), default="aligned"),
             wake_pitch_floor=b.number("wake_pitch_floor", default=0.5, ge=0.05, le=1.0),
         )
