@@ -16,9 +16,10 @@ space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in o
 * ``peak_rss_mb``.
 
 ``--breakdown`` adds ``breakdown_gradient_seconds``: the gradient with the body matrices
-(A, S), the wake matrix W, or both held constant (``stop_gradient``), so the differences are
-the reverse passes of the body and wake influence assembly in place (all four compiled from the
-same traced evaluation, timed interleaved, best of REPEATS).
+(A, S), the wake matrix W, or both held constant (``stop_gradient``), and with one influence
+pass held at a time (body or wake, near-pair corrections or all-pairs far form), so the
+differences from "none" are those reverse passes in place (all compiled from the same traced
+evaluation, timed interleaved, best of REPEATS).
 
 ``--panels NC,MC`` replaces the blade mesh (e.g. ``40,44``: 4 016 key panels, the issue's
 "about 4 000 body panels" memory check) and ``--no-fd`` skips the finite differences there.
@@ -136,8 +137,11 @@ def main(argv=None) -> int:
 
 
 def _breakdown(space, x, mesh, settings, conditions):
-    """Gradient seconds with the body matrices, the wake matrix or both held constant."""
-    from diffprop.bem import solver
+    """Gradient seconds with the body matrices, the wake matrix or both held constant, and
+    with one influence pass held at a time (the near-pair corrections or the all-pairs far
+    form, of the body (source and doublet) or of the wake (doublet only)): the differences
+    from "none" are those passes' reverse costs in place."""
+    from diffprop.bem import influence, solver
     from diffprop.design import evaluate as ev
     from diffprop.design.parameterisation import to_propeller
 
@@ -146,8 +150,22 @@ def _breakdown(space, x, mesh, settings, conditions):
     point = ow.solve_point(model, J_DESIGN, conditions, settings)
     near_wake = ow._wake_near(model, point.wake_nodes)
     body_fn, wake_fn = solver.assemble_body, solver.assemble_wake
+    near_fn, far_fn = influence._near_corrections, influence._far_matrices
     held = {"none": (), "body_matrices": ("body",), "wake_matrix": ("wake",),
-            "both": ("body", "wake")}
+            "both": ("body", "wake"), "body_near_pass": ("near", True),
+            "body_far_pass": ("far", True), "wake_near_pass": ("near", False),
+            "wake_far_pass": ("far", False)}
+
+    def holding(fn, kind, which):
+        # the passes are told apart by want_source (4th argument): True for the body
+        if len(which) != 2 or which[0] != kind:
+            return fn
+
+        def wrapped(*a):
+            out = fn(*a)
+            return jax.lax.stop_gradient(out) if a[3] == which[1] else out
+        return wrapped
+
     grads = {}
     try:
         for name, which in held.items():
@@ -156,6 +174,8 @@ def _breakdown(space, x, mesh, settings, conditions):
                 if "body" in which else body_fn)
             solver.assemble_wake = ((lambda *a, **k: jax.lax.stop_gradient(wake_fn(*a, **k)))
                                     if "wake" in which else wake_fn)
+            influence._near_corrections = holding(near_fn, "near", which)
+            influence._far_matrices = holding(far_fn, "far", which)
 
             def eta(x, near_body, near_wake, pitch):
                 return ev._evaluate_body(space, x, near_body, near_wake, pitch,
@@ -167,6 +187,7 @@ def _breakdown(space, x, mesh, settings, conditions):
             grads[name] = g
     finally:
         solver.assemble_body, solver.assemble_wake = body_fn, wake_fn
+        influence._near_corrections, influence._far_matrices = near_fn, far_fn
     best = dict.fromkeys(grads, np.inf)
     for _ in range(REPEATS):
         for name, g in grads.items():
