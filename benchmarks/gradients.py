@@ -58,7 +58,8 @@ def main(argv=None) -> int:
                     help="blade panels (chordwise per side, radial) instead of the preset")
     ap.add_argument("--no-fd", action="store_true", help="skip the finite differences")
     ap.add_argument("--breakdown", action="store_true",
-                    help="also time the gradient with body / wake matrices held constant")
+                    help="also time the gradient with the body / wake matrices or one "
+                         "influence pass held constant")
     ap.add_argument("--fd-step", type=float, default=1e-3,
                     help="central-difference step as a fraction of each bound width")
     args = ap.parse_args(argv)
@@ -151,37 +152,43 @@ def _breakdown(space, x, mesh, settings, conditions):
     near_wake = ow._wake_near(model, point.wake_nodes)
     body_fn, wake_fn = solver.assemble_body, solver.assemble_wake
     near_fn, far_fn = influence._near_corrections, influence._far_matrices
-    held = {"none": (), "body_matrices": ("body",), "wake_matrix": ("wake",),
-            "both": ("body", "wake"), "body_near_pass": ("near", True),
-            "body_far_pass": ("far", True), "wake_near_pass": ("near", False),
-            "wake_far_pass": ("far", False)}
+    held = {"none": set(), "body_matrices": {"body"}, "wake_matrix": {"wake"},
+            "both": {"body", "wake"}, "body_near_pass": {"body_near"},
+            "body_far_pass": {"body_far"}, "wake_near_pass": {"wake_near"},
+            "wake_far_pass": {"wake_far"}}
 
-    def holding(fn, kind, which):
-        # the passes are told apart by want_source (4th argument): True for the body
-        if len(which) != 2 or which[0] != kind:
-            return fn
-
-        def wrapped(*a):
-            out = fn(*a)
-            return jax.lax.stop_gradient(out) if a[3] == which[1] else out
+    def holding(fn, part):
+        """``fn`` with its output held constant when ``part`` is in the current variant."""
+        def wrapped(*a, **k):
+            out = fn(*a, **k)
+            return jax.tree_util.tree_map(jax.lax.stop_gradient, out) if part in parts else out
         return wrapped
 
+    def holding_pass(fn, kind):
+        """A kernel pass, told apart by ``want_source`` (its 4th argument): True for the body."""
+        def wrapped(*a):
+            out = fn(*a)
+            side = "body" if a[3] else "wake"
+            return jax.lax.stop_gradient(out) if f"{side}_{kind}" in parts else out
+        return wrapped
+
+    parts: set = set()
     grads = {}
     try:
+        solver.assemble_body = holding(body_fn, "body")
+        solver.assemble_wake = holding(wake_fn, "wake")
+        influence._near_corrections = holding_pass(near_fn, "near")
+        influence._far_matrices = holding_pass(far_fn, "far")
         for name, which in held.items():
-            solver.assemble_body = (
-                (lambda *a, **k: jax.tree_util.tree_map(jax.lax.stop_gradient, body_fn(*a, **k)))
-                if "body" in which else body_fn)
-            solver.assemble_wake = ((lambda *a, **k: jax.lax.stop_gradient(wake_fn(*a, **k)))
-                                    if "wake" in which else wake_fn)
-            influence._near_corrections = holding(near_fn, "near", which)
-            influence._far_matrices = holding(far_fn, "far", which)
+            parts.clear()
+            parts.update(which)     # read by the wrappers while this variant is traced
 
             def eta(x, near_body, near_wake, pitch):
                 return ev._evaluate_body(space, x, near_body, near_wake, pitch,
                                          jnp.asarray(J_DESIGN), conditions, settings,
                                          options)["eta"]
 
+            # a new function per variant, so each is traced (and held) afresh
             g = jax.jit(jax.grad(eta))
             jax.block_until_ready(g(x, model.near.body, near_wake, point.wake_pitch_m))
             grads[name] = g
