@@ -149,7 +149,8 @@ def _breakdown(space, x, mesh, settings, conditions):
     options = ow.resolve_options(to_propeller(space, x), mesh)
     model = ow.prepare(to_propeller(space, x), options)
     point = ow.solve_point(model, J_DESIGN, conditions, settings)
-    near_wake = ow._wake_near(model, point.wake_nodes)
+    near_body = influence.trim_padding(model.near.body)     # as open_water_function does
+    near_wake = influence.trim_padding(ow._wake_near(model, point.wake_nodes))
     body_fn, wake_fn = solver.assemble_body, solver.assemble_wake
     near_fn, far_fn = influence._near_corrections, influence._far_matrices
     held = {"none": set(), "body_matrices": {"body"}, "wake_matrix": {"wake"},
@@ -190,7 +191,7 @@ def _breakdown(space, x, mesh, settings, conditions):
 
             # a new function per variant, so each is traced (and held) afresh
             g = jax.jit(jax.grad(eta))
-            jax.block_until_ready(g(x, model.near.body, near_wake, point.wake_pitch_m))
+            jax.block_until_ready(g(x, near_body, near_wake, point.wake_pitch_m))
             grads[name] = g
     finally:
         solver.assemble_body, solver.assemble_wake = body_fn, wake_fn
@@ -199,7 +200,7 @@ def _breakdown(space, x, mesh, settings, conditions):
     for _ in range(REPEATS):
         for name, g in grads.items():
             t = time.perf_counter()
-            jax.block_until_ready(g(x, model.near.body, near_wake, point.wake_pitch_m))
+            jax.block_until_ready(g(x, near_body, near_wake, point.wake_pitch_m))
             best[name] = min(best[name], time.perf_counter() - t)
     return best
 

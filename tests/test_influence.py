@@ -5,6 +5,8 @@ Reference values: tensor Gauss-Legendre quadrature of the same flat projected pa
 on closed polyhedra.
 """
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -284,6 +286,26 @@ def test_near_pairs_cover_and_bucket():
     assert inf.uncovered_pairs(near1, np.array([[1.2, 0, 0]]), c) > 0
 
 
+def test_trim_padding_keeps_the_pairs_and_the_matrices():
+    """trim_padding cuts a padded list to the next multiple of ``multiple`` pairs: every valid
+    pair kept, the influence matrices unchanged (bit for bit: the cut entries are padding,
+    whose corrections are masked to zero), and a list whose valid entries do not come first
+    is refused."""
+    c = _sphere(6, 12)
+    x = np.asarray(inf.panel_geometry(c).centre)
+    near = inf.find_near_pairs(x, c, size=inf.find_near_pairs(x, c).field_index.shape[0] + 900)
+    cut = inf.trim_padding(near, multiple=256)
+    assert cut.field_index.shape[0] == -(-near.count // 256) * 256 < near.field_index.shape[0]
+    assert float(np.sum(cut.valid)) == near.count
+    full = inf.influence_matrices(x, c, near=near, pair_batch=256)
+    trimmed = inf.influence_matrices(x, c, near=cut, pair_batch=256)
+    for a, b in zip(full, trimmed, strict=True):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
+    shuffled = dataclasses.replace(near, valid=near.valid[::-1])
+    with pytest.raises(ValueError, match="valid pairs must come first"):
+        inf.trim_padding(shuffled)
+
+
 # ----------------------------------------------------------------------- gradients
 
 
@@ -479,6 +501,81 @@ def test_grouped_wake_far_pass_custom_vjp_matches_generic_ad(monkeypatch):
     for a, b in zip(custom, plain, strict=True):
         scale = float(np.max(np.abs(np.asarray(b))))
         assert float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) <= 1e-12 * scale
+
+
+def test_near_pass_custom_vjp_matches_generic_ad():
+    """The near pass' reverse mode (``_near_apply``'s VJP: recomputed chunks, NEAR_BWD_MERGE
+    forward chunks per reverse step, the hand-written VJPs of the contour doublet and the
+    flat source) equals generic AD of the plain kernels (``forward_mode_kernels``) for the
+    gradient of weighted sums of S and D w.r.t. points and corners, to round-off (1e-12
+    relative). ``pair_batch`` is shrunk so the list has several chunks, padded to a multiple
+    of the merge (an all-padding chunk included), with points close to the panels."""
+    rng = np.random.default_rng(8)
+    groups, n = 3, 6
+    corners = jnp.asarray(rng.normal(size=(groups, n, 4, 3)) * 0.25
+                          + rng.normal(size=(groups, n, 1, 3)) * 0.6)
+    centres = np.asarray(jnp.mean(corners.reshape(-1, 4, 3), axis=1))
+    pts = jnp.asarray(np.concatenate([centres[::2] + rng.normal(size=(9, 3)) * 0.05,
+                                      rng.normal(size=(6, 3))]))
+    near = inf.find_near_pairs(pts, corners)
+    k = int(near.field_index.shape[0])
+    batch = max(1, -(-k // 5))                 # 5 chunks -> padded to 8 (merge 4)
+    assert near.count > 20 and -(-k // batch) % inf.NEAR_BWD_MERGE != 0
+    ws = jnp.asarray(rng.normal(size=(pts.shape[0], n)))
+    wd = jnp.asarray(rng.normal(size=(pts.shape[0], n)))
+
+    def f(p, c):
+        s, d = inf.influence_matrices(p, c, near=near, pair_batch=batch)
+        return jnp.sum(ws * s) + jnp.sum(wd * d)
+
+    custom = jax.jit(jax.grad(f, argnums=(0, 1)))(pts, corners)
+    with inf.forward_mode_kernels():
+        plain = jax.jit(jax.grad(f, argnums=(0, 1)))(pts, corners)
+    for a, b in zip(custom, plain, strict=True):
+        scale = float(np.max(np.abs(np.asarray(b))))
+        assert float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) <= 1e-12 * scale
+
+
+def test_flat_source_hand_vjp_matches_generic_ad():
+    """The flat panel source's hand-written VJP (``_flat_source_vjp``: four edge logs and the
+    projected panel's solid angle, used by the near pass' reverse mode) equals generic AD of
+    the same forward (``_flat_source``) for the points and every panel-table column, at 300
+    random warped quadrilaterals and points, one 1e-3 above its panel's centroid and one ON
+    its panel (the self pair, z masked to 0, solid-angle term off). Bound: 1e-12 relative per
+    leaf plus 1e-13 of the largest leaf, the fan test's (measured 2e-11 relative only for a
+    point 1e-6 off the plane, where forward-mode AD, generic reverse and the hand VJP all
+    differ by 1e-11: round-off amplified near the surface, so that point is left out). A
+    point on an edge (log-singular) must still give finite gradients. On the default mesh
+    the body near pass' gradient matches generic AD to 3e-14 relative (dev script)."""
+    rng = np.random.default_rng(23)
+    n = 300
+    c = rng.normal(size=(n, 4, 3)) * 0.3
+    c[..., 2] *= 0.2
+    geom = inf.panel_geometry(jnp.asarray(c))
+    t = inf._panel_table(geom)
+    pts = rng.normal(size=(n, 3)) * 0.5
+    pts[1] = np.asarray(geom.area_centroid[1] + 1e-3 * geom.normal[1])
+    pts[2] = np.asarray(geom.area_centroid[2])
+    pts = jnp.asarray(pts)
+    w = jnp.asarray(rng.normal(size=(2, n)))
+
+    def grad_with(flat, p):
+        def f(p, tab):
+            x, y, z = inf._local_coords(p[:, 0], p[:, 1], p[:, 2], tab)
+            s, d = inf._exact_from_table(x, y, z, tab, flat=flat)
+            return jnp.sum(w[0] * s) + jnp.sum(w[1] * d)
+        return jax.jit(jax.grad(f, argnums=(0, 1)))(p, t)
+
+    ref = jax.tree_util.tree_leaves(grad_with(inf._flat_source, pts))
+    got = jax.tree_util.tree_leaves(grad_with(inf._flat_source_vjp, pts))
+    assert len(ref) == len(got)
+    top = max(float(np.max(np.abs(np.asarray(a)))) for a in ref)
+    for a, b in zip(ref, got, strict=True):
+        a, b = np.asarray(a), np.asarray(b)
+        assert np.max(np.abs(a - b)) <= 1e-12 * float(np.max(np.abs(a))) + 1e-13 * top
+    edge = pts.at[3].set(jnp.asarray(0.5 * (c[3, 0] + c[3, 1])))
+    assert all(np.all(np.isfinite(np.asarray(g)))
+               for g in jax.tree_util.tree_leaves(grad_with(inf._flat_source_vjp, edge)))
 
 
 def test_fan_solid_angle_hand_vjp_matches_generic_ad():

@@ -62,6 +62,7 @@ Values and gradients are therefore continuous when the geometry moves; the pair 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from functools import partial
 
@@ -92,6 +93,12 @@ GROUPED_PAIRS_PER_CHUNK = 1 << 22
 #: of 2 MiB each stay near the 2 MiB-per-core L2 cache (wake VJP block 15 ns per pair at 2^18,
 #: 34 at 2^20; default-mesh design gradient 1.00 -> 0.95 s)
 VJP_PAIRS_PER_BLOCK = 1 << 18
+# the near passes' reverse runs this many forward chunks (of `pair_batch` pairs) per step:
+# fewer, larger steps (default mesh, isolated gradients, dev script: body near pass 0.157-0.161
+# s against 0.173-0.178 s unmerged, wake near pass 0.183-0.187 s against 0.191-0.196 s; 2 and 8
+# were no better than 1 and 4); the forward keeps its chunks (4 096-pair forward chunks were
+# slower)
+NEAR_BWD_MERGE = 4
 
 
 # --------------------------------------------------------------------------- helpers
@@ -322,58 +329,166 @@ def _local_coords(x0, x1, x2, t):
     )
 
 
-def _exact_from_table(x, y, z, t, plane_tol=PLANE_TOL, fan=None):
+def _exact_from_table(x, y, z, t, plane_tol=PLANE_TOL, fan=None, flat=None):
     """Exact (S, D) at local coordinates (x, y, z); all arrays broadcast elementwise.
 
     ``fan``: the contour solid-angle kernel, :func:`_fan_solid_angle` (generic AD, the
-    default) or :func:`_fan_solid_angle_vjp` (hand-written VJP, the near pass' reverse mode).
+    default) or :func:`_fan_solid_angle_vjp` (hand-written VJP, the near pass' reverse mode);
+    ``flat``: the flat panel's source, :func:`_flat_source` (default) or
+    :func:`_flat_source_vjp` likewise.
     """
     u = [t[f"xi{k}"] - x for k in range(4)]
     v = [t[f"eta{k}"] - y for k in range(4)]
-    cross = []
-    for k in range(4):
-        kn = (k + 1) % 4
-        du = t[f"xi{kn}"] - t[f"xi{k}"]
-        dv = t[f"eta{kn}"] - t[f"eta{k}"]
-        cross.append(u[k] * dv - v[k] * du)  # a_k d_k: > 0 when inside edge k
+    du = [t[f"xi{(k + 1) % 4}"] - t[f"xi{k}"] for k in range(4)]
+    dv = [t[f"eta{(k + 1) % 4}"] - t[f"eta{k}"] for k in range(4)]
+    cross = [u[k] * dv[k] - v[k] * du[k] for k in range(4)]  # a_k d_k: > 0 inside edge k
     inside = (cross[0] >= 0) & (cross[1] >= 0) & (cross[2] >= 0) & (cross[3] >= 0)
     on_panel = inside & (jnp.abs(z) <= plane_tol * t["diam"])
     z = jnp.where(on_panel, 0.0, z)
+    source = (flat or _flat_source)(
+        tuple(u), tuple(v), z, tuple(du), tuple(dv),
+        tuple(t[f"d{k}"] for k in range(4)), tuple(t[f"inv_d{k}"] for k in range(4)),
+        t["a012"], t["a023"], on_panel)
+    doublet = _warped_doublet(x, y, z, u, v, t, on_panel, fan)
+    return source, doublet
+
+
+def _flat_source_terms(us, vs, z, dus, dvs, ds, inv_ds, a012, a023, on_panel):
+    """The intermediate values of :func:`_flat_source` (shared by its forward and VJP)."""
     z2 = z * z
-    r = [_safe_sqrt(u[k] * u[k] + v[k] * v[k] + z2) for k in range(4)]
-    source = 0.0
+    cross = [us[k] * dvs[k] - vs[k] * dus[k] for k in range(4)]
+    r = [_safe_sqrt(us[k] * us[k] + vs[k] * vs[k] + z2) for k in range(4)]
+    logs = []
     for k in range(4):
         s = r[k] + r[(k + 1) % 4]
-        d = t[f"d{k}"]
-        den = s - d
+        den = s - ds[k]
         ok = den > 0
-        log_ratio = jnp.log(jnp.where(ok, (s + d) / jnp.where(ok, den, 1.0), 1.0))
-        source = source + cross[k] * t[f"inv_d{k}"] * log_ratio
+        logs.append((s, ok, jnp.log(jnp.where(ok, (s + ds[k]) / jnp.where(ok, den, 1.0), 1.0))))
 
-    # Flat (projected) panel's solid angle: triangles (0,1,2) and (0,2,3), van Oosterom &
-    # Strackee; only the source formula uses it (S = sum a_k L_k - z D_flat).
     def dot(a, b):
-        return u[a] * u[b] + v[a] * v[b] + z2
+        return us[a] * us[b] + vs[a] * vs[b] + z2
 
+    dots = {(a, b): dot(a, b) for a, b in ((0, 1), (0, 2), (1, 2), (0, 3), (2, 3))}
     r0, r1, r2, r3 = r
-    d02 = dot(0, 2)
-    den1 = r0 * r1 * r2 + dot(0, 1) * r2 + d02 * r1 + dot(1, 2) * r0
-    den2 = r0 * r2 * r3 + d02 * r3 + dot(0, 3) * r2 + dot(2, 3) * r0
-    num1 = t["a012"] * z
-    num2 = t["a023"] * z
+    den1 = r0 * r1 * r2 + dots[0, 1] * r2 + dots[0, 2] * r1 + dots[1, 2] * r0
+    den2 = r0 * r2 * r3 + dots[0, 2] * r3 + dots[0, 3] * r2 + dots[2, 3] * r0
+    num1 = a012 * z
+    num2 = a023 * z
     re = den1 * den2 - num1 * num2
     im = num1 * den2 + num2 * den1
+    ang_ok = ((re != 0) | (im != 0)) & ~on_panel
+    return cross, r, logs, dots, (den1, num1, den2, num2), (re, im, ang_ok)
+
+
+def _flat_source(us, vs, z, dus, dvs, ds, inv_ds, a012, a023, on_panel):
+    """Source potential of the flat (projected) quadrilateral, Hess & Smith / Newman (1986):
+    ``S = sum_k a_k L_k - z D_flat`` with ``a_k = u_k dv_k - v_k du_k`` (the signed distance
+    to edge k times its length ``d_k``), ``L_k = ln((r_k + r_k+1 + d_k) / (r_k + r_k+1 - d_k))
+    / d_k`` and ``D_flat`` the flat panel's solid angle (triangles (0,1,2), (0,2,3), van
+    Oosterom & Strackee, as ``2 arg((den1 + i num1)(den2 + i num2))``).
+    ``us, vs``: corners minus the point, in the panel plane; ``z``: the point's height
+    (0 on the panel); ``dus, dvs, ds, inv_ds``: edge vectors, lengths, inverse lengths."""
+    args = (us, vs, z, dus, dvs, ds, inv_ds, a012, a023, on_panel)
+    return _flat_source_value(args, _flat_source_terms(*args))[0]
+
+
+def _flat_source_value(args, terms):
+    """``(S, D_flat)`` from :func:`_flat_source_terms`."""
+    z, inv_ds = args[2], args[6]
+    cross, _, logs, _, _, (re, im, ang_ok) = terms
+    source = 0.0
+    for k in range(4):
+        source = source + cross[k] * inv_ds[k] * logs[k][2]
+    flat_doublet = _flat_solid_angle(z, re, im, ang_ok)
+    return source - z * flat_doublet, flat_doublet
+
+
+def _flat_solid_angle(z, re, im, ang_ok):
+    """``2 arg(re + i im)``, the flat panel's solid angle (0 where masked)."""
     # arg(re + i im) = Omega/2 lies in [0, pi] for z >= 0 and in [-pi, 0] for z < 0 (the
     # integrand z/R^3 has the sign of z). Rotating by -/+ pi/2 moves atan2's branch cut out
     # of that range, so points near the panel (Omega/2 near +-pi) do not flip sign.
     sign = jnp.where(z >= 0, 1.0, -1.0)
-    ang_ok = ((re != 0) | (im != 0)) & ~on_panel
     half = sign * (0.5 * math.pi) + jnp.arctan2(
         jnp.where(ang_ok, -sign * re, 1.0), jnp.where(ang_ok, sign * im, 1.0)
     )
-    flat_doublet = jnp.where(ang_ok, 2.0 * half, 0.0)
-    doublet = _warped_doublet(x, y, z, u, v, t, on_panel, fan)
-    return source - z * flat_doublet, doublet
+    return jnp.where(ang_ok, 2.0 * half, 0.0)
+
+
+@jax.custom_vjp
+def _flat_source_vjp(us, vs, z, dus, dvs, ds, inv_ds, a012, a023, on_panel):
+    """:func:`_flat_source` with a hand-written VJP: ``d L_k = (2 s dd - 2 d ds) /
+    (s^2 - d^2)`` (s = r_k + r_k+1), ``d D_flat = 2 sum_j (den_j dnum_j - num_j dden_j) /
+    (den_j^2 + num_j^2)`` over the two triangles, and the product rule through the lengths
+    ``r_k``. Generic AD of the four logs and the solid angle cost about 7x their forward
+    inside the near pass."""
+    return _flat_source(us, vs, z, dus, dvs, ds, inv_ds, a012, a023, on_panel)
+
+
+def _flat_source_fwd(*args):
+    terms = _flat_source_terms(*args)
+    value, flat_doublet = _flat_source_value(args, terms)
+    return value, (args, terms, flat_doublet)
+
+
+def _flat_source_bwd(res, g):
+    args, terms, flat_doublet = res
+    us, vs, z, dus, dvs, ds, inv_ds, a012, a023, on_panel = args
+    cross, r, logs, dots, (den1, num1, den2, num2), (re, im, ang_ok) = terms
+    g_u, g_v, g_r = [0.0] * 4, [0.0] * 4, [0.0] * 4
+    g_du, g_dv, g_d, g_inv_d = [], [], [], []
+    for k in range(4):            # cross_k inv_d_k L_k
+        s, ok, log_k = logs[k]
+        g_cross = g * inv_ds[k] * log_k
+        g_inv_d.append(g * cross[k] * log_k)
+        q = jnp.where(ok, 2.0 * g * cross[k] * inv_ds[k]
+                      / jnp.where(ok, (s + ds[k]) * (s - ds[k]), 1.0), 0.0)
+        g_d.append(q * s)
+        g_r[k] = g_r[k] - q * ds[k]
+        g_r[(k + 1) % 4] = g_r[(k + 1) % 4] - q * ds[k]
+        g_u[k] = g_u[k] + g_cross * dvs[k]
+        g_v[k] = g_v[k] - g_cross * dus[k]
+        g_dv.append(g_cross * us[k])
+        g_du.append(-g_cross * vs[k])
+    g_z = -g * flat_doublet                                 # - z D_flat
+    g_flat = -g * z
+    g_dots = dict.fromkeys(dots, 0.0)
+    g_area = []
+    for den, num, area, (i, j, k) in ((den1, num1, a012, (0, 1, 2)),
+                                      (den2, num2, a023, (0, 2, 3))):
+        m = den * den + num * num
+        use = ang_ok & (m > 0)
+        scale = jnp.where(use, 2.0 * g_flat / jnp.where(use, m, 1.0), 0.0)
+        g_num, g_den = scale * den, -scale * num
+        g_area.append(g_num * z)
+        g_z = g_z + g_num * area
+        g_r[i] = g_r[i] + g_den * (r[j] * r[k] + dots[j, k])
+        g_r[j] = g_r[j] + g_den * (r[i] * r[k] + dots[i, k])
+        g_r[k] = g_r[k] + g_den * (r[i] * r[j] + dots[i, j])
+        g_dots[i, j] = g_dots[i, j] + g_den * r[k]
+        g_dots[i, k] = g_dots[i, k] + g_den * r[j]
+        g_dots[j, k] = g_dots[j, k] + g_den * r[i]
+    for (i, j), gd in g_dots.items():   # u_i u_j + v_i v_j + z^2
+        g_u[i] = g_u[i] + gd * us[j]
+        g_u[j] = g_u[j] + gd * us[i]
+        g_v[i] = g_v[i] + gd * vs[j]
+        g_v[j] = g_v[j] + gd * vs[i]
+        g_z = g_z + 2.0 * z * gd
+    for k in range(4):                  # r_k = |(u_k, v_k, z)|, 0 at r_k = 0
+        sc = jnp.where(r[k] > 0, g_r[k] / jnp.where(r[k] > 0, r[k], 1.0), 0.0)
+        g_u[k] = g_u[k] + sc * us[k]
+        g_v[k] = g_v[k] + sc * vs[k]
+        g_z = g_z + sc * z
+
+    def fit(cots, primals):             # cotangents take their primal's shape
+        return tuple(jnp.broadcast_to(c, jnp.shape(p)) for c, p in zip(cots, primals,
+                                                                       strict=True))
+
+    return (fit(g_u, us), fit(g_v, vs), fit((g_z,), (z,))[0], fit(g_du, dus), fit(g_dv, dvs),
+            fit(g_d, ds), fit(g_inv_d, inv_ds), *fit(g_area, (a012, a023)), None)
+
+
+_flat_source_vjp.defvjp(_flat_source_fwd, _flat_source_bwd)
 
 
 def _warped_doublet(x, y, z, u, v, t, on_panel, fan=None):
@@ -708,6 +823,21 @@ def find_near_pairs(field_points, corners, *, near_factor=NEAR_FACTOR, far_facto
         n_panels=n_panels,
         count=int(n),
     )
+
+
+def trim_padding(near: NearPairs, multiple: int = 1024 * NEAR_BWD_MERGE) -> NearPairs:
+    """The list with its padding cut to the next multiple of ``multiple`` pairs (concrete
+    arrays, outside jit; the valid entries come first). For lists that stay fixed while the
+    geometry moves (the design evaluation): the padded chunks are skipped by the kernel, but
+    each still costs its gathers and its cotangent scatter in reverse mode."""
+    valid = np.asarray(near.valid)
+    n = int(np.count_nonzero(valid))
+    if n and not np.all(valid[:n] > 0):
+        raise ValueError("trim_padding: the valid pairs must come first")
+    length = min(valid.shape[0], max(int(multiple), -(-n // int(multiple)) * int(multiple)))
+    return dataclasses.replace(near, field_index=near.field_index[:length],
+                               panel_index=near.panel_index[:length],
+                               valid=near.valid[:length])
 
 
 def uncovered_pairs(near: NearPairs, field_points, corners) -> int:
@@ -1066,8 +1196,10 @@ def _far_matrices(points, geom, groups, want_source, batch_size):
 
 def _near_pair_kernel(x, rows, ok, cfg):
     """``w (exact - far)`` for a chunk of pairs: points ``x (b, 3)``, table rows ``(b, F)``."""
-    near_factor, far_factor, want_source = cfg
-    fan = _fan_solid_angle_vjp if _use_custom_vjp() else _fan_solid_angle
+    near_factor, far_factor, want_source, _ = cfg
+    custom = _use_custom_vjp()
+    fan = _fan_solid_angle_vjp if custom else _fan_solid_angle
+    flat = _flat_source_vjp if custom else _flat_source
     # split (whose transpose is one concatenate), not F slices
     cols = jnp.split(rows, len(_NEAR_COLUMNS), axis=1)
     t = {c: v[:, 0] for c, v in zip(_NEAR_COLUMNS, cols, strict=True)}
@@ -1079,7 +1211,7 @@ def _near_pair_kernel(x, rows, ok, cfg):
                           near_factor, far_factor)
 
     def exact_minus_far(xl, yl, zl, rl, rm, w):
-        s_ex, d_ex = _exact_from_table(xl, yl, zl, t, fan=fan)
+        s_ex, d_ex = _exact_from_table(xl, yl, zl, t, fan=fan, flat=flat)
         mom = tuple(t[c] for c in _MOMENT_COLUMNS)
         s_far, d_far = _far_from_local(rl, rm, zl, mom, (0.25 * t["diam"]) ** 2)
         return w * (s_ex - s_far), w * (d_ex - d_far)
@@ -1097,7 +1229,8 @@ def _near_apply(points, packed, fi, pi, valid, cfg):
     """Corrections ``(nb, b)`` x 2 for chunked pair lists ``fi, pi, valid (nb, b)``.
 
     Custom VJP: the backward pass recomputes each chunk, takes its VJP and scatter-adds the
-    per-pair cotangents into carried (M, 3) and (P, F) accumulators in place. Generic AD of
+    per-pair cotangents into carried (M, 3) and (P, F) accumulators in place, ``cfg[3]``
+    forward chunks per step (``NEAR_BWD_MERGE``; ``nb`` is a multiple of it). Generic AD of
     a scan over a closed-over table rebuilds a dense zero cotangent of the whole table per
     chunk, which made the near pass' gradient 18x its forward.
     """
@@ -1115,6 +1248,10 @@ def _near_apply_fwd(points, packed, fi, pi, valid, cfg):
 def _near_apply_bwd(cfg, res, cotangents):
     points, packed, fi, pi, valid = res
     g_s, g_d = cotangents
+    merge = cfg[3]              # the reverse pass runs `merge` forward chunks at a time
+    if merge > 1:
+        fi, pi, valid, g_s, g_d = (a.reshape(a.shape[0] // merge, -1)
+                                   for a in (fi, pi, valid, g_s, g_d))
 
     def step(carry, args):
         acc_x, acc_t = carry
@@ -1141,6 +1278,8 @@ def _near_corrections(points, geom, near: NearPairs, want_source, pair_batch):
     k = near.field_index.shape[0]
     b = max(1, min(int(pair_batch), k))
     nb = -(-k // b)
+    merge = max(1, min(NEAR_BWD_MERGE, nb))
+    nb = -(-nb // merge) * merge
     pad = nb * b - k
     fi, pi, valid = near.field_index, near.panel_index, near.valid
     if pad:
@@ -1149,7 +1288,7 @@ def _near_corrections(points, geom, near: NearPairs, want_source, pair_batch):
         valid = jnp.concatenate([valid, jnp.zeros(pad, valid.dtype)])
     t_all = _panel_table(geom)
     packed = jnp.stack([t_all[c] for c in _NEAR_COLUMNS], axis=1)
-    cfg = (float(near.near_factor), float(near.far_factor), bool(want_source))
+    cfg = (float(near.near_factor), float(near.far_factor), bool(want_source), merge)
     near_apply = _near_apply if _use_custom_vjp() else _near_apply.fun
     cs, cd = near_apply(points, packed, fi.reshape(nb, b), pi.reshape(nb, b),
                          valid.reshape(nb, b), cfg)

@@ -106,8 +106,9 @@ def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_option
     options = ow.resolve_options(prop_ref, mesh_options)
     model_ref = ow.prepare(prop_ref, options)
     point_ref = ow.solve_point(model_ref, advance_ratio, conditions, settings)
-    near_body = model_ref.near.body
-    near_wake = ow._wake_near(model_ref, point_ref.wake_nodes)
+    # fixed lists: padding (size buckets, head room for rebuilds) only costs here
+    near_body = influence.trim_padding(model_ref.near.body)
+    near_wake = influence.trim_padding(ow._wake_near(model_ref, point_ref.wake_nodes))
     pitch_ref = point_ref.wake_pitch_m
     j = jnp.asarray(float(advance_ratio))
     pitch_ref = jax.lax.stop_gradient(pitch_ref)
