@@ -7,8 +7,12 @@ At the default mesh (``--quick``: a 10 x 8 coarse mesh), pressure Kutta, for the
 space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in one run:
 
 * ``forward_seconds``: one evaluation of eta (compiled; compile excluded);
-* ``gradient_seconds``: reverse-mode gradient of eta w.r.t. all n variables (compiled);
+* ``gradient_seconds``: reverse-mode gradient of eta w.r.t. all n variables,
+  ``jax.jit(jax.grad(eta))`` (one compiled program);
 * ``grad_over_forward``: their ratio (goal <= 3);
+* ``gradient_unjitted_seconds``, ``unjitted_grad_over_forward``: the same with a bare
+  ``jax.grad(eta)`` (the forward and reverse parts as two programs, with partial evaluation
+  and transposition in Python on every call);
 * ``fd_over_ad``: the time of central finite differences of all variables (2 n evaluations,
   the cost of a two-sided check; n + 1 for one-sided) over the gradient time;
 * ``max_rel_error``: per-variable AD vs central FD (step ``--fd-step`` of each bound width,
@@ -84,8 +88,11 @@ def main(argv=None) -> int:
     f = open_water_function(space, J_DESIGN, mesh_options=mesh, settings=settings, x_ref=x,
                             conditions=conditions)
     setup_s = time.perf_counter() - t
-    eta = lambda x: f(x)["eta"]
-    grad = jax.grad(eta)
+    eta = lambda x: f(x)["eta"]     # f calls one jitted program: the forward is compiled
+    # the gradient compiled as one program too, as an optimisation loop would use it; the
+    # un-jitted jax.grad (two programs, residuals handed between them, partial evaluation
+    # and transposition in Python on every call) is reported beside it
+    grad = jax.jit(jax.grad(eta))
 
     def timed(fn):
         """(first call, best of REPEATS later calls) in seconds, and the result: a single
@@ -102,6 +109,7 @@ def main(argv=None) -> int:
 
     fwd_first, fwd, _ = timed(eta)
     grad_first, grad_s, g = timed(grad)
+    _, grad_eager_s, _ = timed(jax.grad(eta))
     g = np.asarray(g)
 
     n = x.size
@@ -127,7 +135,9 @@ def main(argv=None) -> int:
         "forward_compile_seconds": fwd_first - fwd, "gradient_compile_seconds": grad_first - grad_s,
         "timing": f"best of {REPEATS} calls",
         "forward_seconds": fwd, "gradient_seconds": grad_s,
-        "grad_over_forward": grad_s / fwd, "fd_seconds": fd_s, "fd_over_ad": fd_s / grad_s,
+        "grad_over_forward": grad_s / fwd,
+        "gradient_unjitted_seconds": grad_eager_s, "unjitted_grad_over_forward": grad_eager_s / fwd,
+        "fd_seconds": fd_s, "fd_over_ad": fd_s / grad_s,
         "fd_step": args.fd_step, "max_rel_error": max_rel,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
