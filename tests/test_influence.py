@@ -547,35 +547,8 @@ def test_flat_source_hand_vjp_matches_generic_ad():
     differ by 1e-11: round-off amplified near the surface, so that point is left out). A
     point on an edge (log-singular) must still give finite gradients. On the default mesh
     the body near pass' gradient matches generic AD to 3e-14 relative (dev script)."""
-    rng = np.random.default_rng(23)
-    n = 300
-    c = rng.normal(size=(n, 4, 3)) * 0.3
-    c[..., 2] *= 0.2
-    geom = inf.panel_geometry(jnp.asarray(c))
-    t = inf._panel_table(geom)
-    pts = rng.normal(size=(n, 3)) * 0.5
-    pts[1] = np.asarray(geom.area_centroid[1] + 1e-3 * geom.normal[1])
-    pts[2] = np.asarray(geom.area_centroid[2])
-    pts = jnp.asarray(pts)
-    w = jnp.asarray(rng.normal(size=(2, n)))
-
-    def grad_with(flat, p):
-        def f(p, tab):
-            x, y, z = inf._local_coords(p[:, 0], p[:, 1], p[:, 2], tab)
-            s, d = inf._exact_from_table(x, y, z, tab, flat=flat)
-            return jnp.sum(w[0] * s) + jnp.sum(w[1] * d)
-        return jax.jit(jax.grad(f, argnums=(0, 1)))(p, t)
-
-    ref = jax.tree_util.tree_leaves(grad_with(inf._flat_source, pts))
-    got = jax.tree_util.tree_leaves(grad_with(inf._flat_source_vjp, pts))
-    assert len(ref) == len(got)
-    top = max(float(np.max(np.abs(np.asarray(a)))) for a in ref)
-    for a, b in zip(ref, got, strict=True):
-        a, b = np.asarray(a), np.asarray(b)
-        assert np.max(np.abs(a - b)) <= 1e-12 * float(np.max(np.abs(a))) + 1e-13 * top
-    edge = pts.at[3].set(jnp.asarray(0.5 * (c[3, 0] + c[3, 1])))
-    assert all(np.all(np.isfinite(np.asarray(g)))
-               for g in jax.tree_util.tree_leaves(grad_with(inf._flat_source_vjp, edge)))
+    _check_exact_kernel_vjp(23, "flat", inf._flat_source, inf._flat_source_vjp,
+                            on_panel_point=True)
 
 
 def test_fan_solid_angle_hand_vjp_matches_generic_ad():
@@ -586,7 +559,15 @@ def test_fan_solid_angle_hand_vjp_matches_generic_ad():
     largest leaf (see below). A point on an edge (log-singular source, near-singular doublet)
     must still give finite gradients. On real meshes the near pass' gradient differed by 3e-11
     relative (pairs whose field point nearly touches the panel, where round-off is amplified)."""
-    rng = np.random.default_rng(17)
+    _check_exact_kernel_vjp(17, "fan", inf._fan_solid_angle, inf._fan_solid_angle_vjp)
+
+
+def _check_exact_kernel_vjp(seed, option, generic, hand, on_panel_point=False):
+    """Gradients of ``_exact_from_table`` (a weighted sum of S and D at 300 random warped
+    quads and points, one 1e-3 above its panel's centroid, optionally one on its panel) with
+    the part ``option`` ("fan" or "flat") as ``generic`` vs ``hand``: per leaf within 1e-12
+    relative plus 1e-13 of the largest leaf; finite for a point on an edge."""
+    rng = np.random.default_rng(seed)
     n = 300
     c = rng.normal(size=(n, 4, 3)) * 0.3
     c[..., 2] *= 0.2
@@ -594,26 +575,28 @@ def test_fan_solid_angle_hand_vjp_matches_generic_ad():
     t = inf._panel_table(geom)
     pts = rng.normal(size=(n, 3)) * 0.5
     pts[1] = np.asarray(geom.area_centroid[1] + 1e-3 * geom.normal[1])
+    if on_panel_point:
+        pts[2] = np.asarray(geom.area_centroid[2])
     pts = jnp.asarray(pts)
     w = jnp.asarray(rng.normal(size=(2, n)))
 
-    def grad_with(fan, p):
+    def grad_with(kernel, p):
         def f(p, tab):
             x, y, z = inf._local_coords(p[:, 0], p[:, 1], p[:, 2], tab)
-            s, d = inf._exact_from_table(x, y, z, tab, fan=fan)
+            s, d = inf._exact_from_table(x, y, z, tab, **{option: kernel})
             return jnp.sum(w[0] * s) + jnp.sum(w[1] * d)
         return jax.jit(jax.grad(f, argnums=(0, 1)))(p, t)
 
-    ref = jax.tree_util.tree_leaves(grad_with(inf._fan_solid_angle, pts))
-    got = jax.tree_util.tree_leaves(grad_with(inf._fan_solid_angle_vjp, pts))
+    ref = jax.tree_util.tree_leaves(grad_with(generic, pts))
+    got = jax.tree_util.tree_leaves(grad_with(hand, pts))
     assert len(ref) == len(got)
     # some columns' cotangents are sums of O(top) terms that nearly cancel (the apex cx, cy:
     # a flat fan's solid angle does not depend on its apex), so each leaf may also differ by
-    # round-off of the largest leaf: 1e-13 of it (measured 3e-15 of it)
+    # round-off of the largest leaf: 1e-13 of it (measured 3e-15 of it for the fan)
     top = max(float(np.max(np.abs(np.asarray(a)))) for a in ref)
     for a, b in zip(ref, got, strict=True):
         a, b = np.asarray(a), np.asarray(b)
         assert np.max(np.abs(a - b)) <= 1e-12 * float(np.max(np.abs(a))) + 1e-13 * top
     edge = pts.at[3].set(jnp.asarray(0.5 * (c[3, 0] + c[3, 1])))
     assert all(np.all(np.isfinite(np.asarray(g)))
-               for g in jax.tree_util.tree_leaves(grad_with(inf._fan_solid_angle_vjp, edge)))
+               for g in jax.tree_util.tree_leaves(grad_with(hand, edge)))
