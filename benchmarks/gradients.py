@@ -159,8 +159,7 @@ def _breakdown(space, x, mesh, settings, conditions):
     options = ow.resolve_options(to_propeller(space, x), mesh)
     model = ow.prepare(to_propeller(space, x), options)
     point = ow.solve_point(model, J_DESIGN, conditions, settings)
-    near_body = influence.trim_padding(model.near.body)     # as open_water_function does
-    near_wake = influence.trim_padding(ow._wake_near(model, point.wake_nodes))
+    near_body, near_wake = ev.fixed_pair_lists(model, point)   # as open_water_function's
     body_fn, wake_fn = solver.assemble_body, solver.assemble_wake
     near_fn, far_fn = influence._near_corrections, influence._far_matrices
     held = {"none": set(), "body_matrices": {"body"}, "wake_matrix": {"wake"},

@@ -346,17 +346,16 @@ def _exact_from_table(x, y, z, t, plane_tol=PLANE_TOL, fan=None, flat=None):
     on_panel = inside & (jnp.abs(z) <= plane_tol * t["diam"])
     z = jnp.where(on_panel, 0.0, z)
     source = (flat or _flat_source)(
-        tuple(u), tuple(v), z, tuple(du), tuple(dv),
+        tuple(u), tuple(v), z, tuple(cross),
         tuple(t[f"d{k}"] for k in range(4)), tuple(t[f"inv_d{k}"] for k in range(4)),
         t["a012"], t["a023"], on_panel)
     doublet = _warped_doublet(x, y, z, u, v, t, on_panel, fan)
     return source, doublet
 
 
-def _flat_source_terms(us, vs, z, dus, dvs, ds, inv_ds, a012, a023, on_panel):
+def _flat_source_terms(us, vs, z, cross, ds, inv_ds, a012, a023, on_panel):
     """The intermediate values of :func:`_flat_source` (shared by its forward and VJP)."""
     z2 = z * z
-    cross = [us[k] * dvs[k] - vs[k] * dus[k] for k in range(4)]
     r = [_safe_sqrt(us[k] * us[k] + vs[k] * vs[k] + z2) for k in range(4)]
     logs = []
     for k in range(4):
@@ -377,25 +376,25 @@ def _flat_source_terms(us, vs, z, dus, dvs, ds, inv_ds, a012, a023, on_panel):
     re = den1 * den2 - num1 * num2
     im = num1 * den2 + num2 * den1
     ang_ok = ((re != 0) | (im != 0)) & ~on_panel
-    return cross, r, logs, dots, (den1, num1, den2, num2), (re, im, ang_ok)
+    return r, logs, dots, (den1, num1, den2, num2), (re, im, ang_ok)
 
 
-def _flat_source(us, vs, z, dus, dvs, ds, inv_ds, a012, a023, on_panel):
+def _flat_source(us, vs, z, cross, ds, inv_ds, a012, a023, on_panel):
     """Source potential of the flat (projected) quadrilateral, Hess & Smith / Newman (1986):
-    ``S = sum_k a_k L_k - z D_flat`` with ``a_k = u_k dv_k - v_k du_k`` (the signed distance
+    ``S = sum_k a_k L_k - z D_flat`` with ``a_k = u_k dv_k - v_k du_k`` (``cross``, the
+    signed distance
     to edge k times its length ``d_k``), ``L_k = ln((r_k + r_k+1 + d_k) / (r_k + r_k+1 - d_k))
     / d_k`` and ``D_flat`` the flat panel's solid angle (triangles (0,1,2), (0,2,3), van
     Oosterom & Strackee, as ``2 arg((den1 + i num1)(den2 + i num2))``).
     ``us, vs``: corners minus the point, in the panel plane; ``z``: the point's height
-    (0 on the panel); ``dus, dvs, ds, inv_ds``: edge vectors, lengths, inverse lengths."""
-    args = (us, vs, z, dus, dvs, ds, inv_ds, a012, a023, on_panel)
-    return _flat_source_value(args, _flat_source_terms(*args))[0]
+    (0 on the panel); ``ds, inv_ds``: edge lengths and their inverses."""
+    terms = _flat_source_terms(us, vs, z, cross, ds, inv_ds, a012, a023, on_panel)
+    return _flat_source_value(z, cross, inv_ds, terms)[0]
 
 
-def _flat_source_value(args, terms):
+def _flat_source_value(z, cross, inv_ds, terms):
     """``(S, D_flat)`` from :func:`_flat_source_terms`."""
-    z, inv_ds = args[2], args[6]
-    cross, _, logs, _, _, (re, im, ang_ok) = terms
+    _, logs, _, _, (re, im, ang_ok) = terms
     source = 0.0
     for k in range(4):
         source = source + cross[k] * inv_ds[k] * logs[k][2]
@@ -416,40 +415,36 @@ def _flat_solid_angle(z, re, im, ang_ok):
 
 
 @jax.custom_vjp
-def _flat_source_vjp(us, vs, z, dus, dvs, ds, inv_ds, a012, a023, on_panel):
+def _flat_source_vjp(us, vs, z, cross, ds, inv_ds, a012, a023, on_panel):
     """:func:`_flat_source` with a hand-written VJP: ``d L_k = (2 s dd - 2 d ds) /
     (s^2 - d^2)`` (s = r_k + r_k+1), ``d D_flat = 2 sum_j (den_j dnum_j - num_j dden_j) /
     (den_j^2 + num_j^2)`` over the two triangles, and the product rule through the lengths
     ``r_k``. Generic AD of the four logs and the solid angle cost about 7x their forward
     inside the near pass."""
-    return _flat_source(us, vs, z, dus, dvs, ds, inv_ds, a012, a023, on_panel)
+    return _flat_source(us, vs, z, cross, ds, inv_ds, a012, a023, on_panel)
 
 
 def _flat_source_fwd(*args):
     terms = _flat_source_terms(*args)
-    value, flat_doublet = _flat_source_value(args, terms)
+    value, flat_doublet = _flat_source_value(args[2], args[3], args[5], terms)
     return value, (args, terms, flat_doublet)
 
 
 def _flat_source_bwd(res, g):
     args, terms, flat_doublet = res
-    us, vs, z, dus, dvs, ds, inv_ds, a012, a023, on_panel = args
-    cross, r, logs, dots, (den1, num1, den2, num2), (re, im, ang_ok) = terms
+    us, vs, z, cross, ds, inv_ds, a012, a023, on_panel = args
+    r, logs, dots, (den1, num1, den2, num2), (re, im, ang_ok) = terms
     g_u, g_v, g_r = [0.0] * 4, [0.0] * 4, [0.0] * 4
-    g_du, g_dv, g_d, g_inv_d = [], [], [], []
+    g_cross, g_d, g_inv_d = [], [], []
     for k in range(4):            # cross_k inv_d_k L_k
         s, ok, log_k = logs[k]
-        g_cross = g * inv_ds[k] * log_k
+        g_cross.append(g * inv_ds[k] * log_k)
         g_inv_d.append(g * cross[k] * log_k)
         q = jnp.where(ok, 2.0 * g * cross[k] * inv_ds[k]
                       / jnp.where(ok, (s + ds[k]) * (s - ds[k]), 1.0), 0.0)
         g_d.append(q * s)
         g_r[k] = g_r[k] - q * ds[k]
         g_r[(k + 1) % 4] = g_r[(k + 1) % 4] - q * ds[k]
-        g_u[k] = g_u[k] + g_cross * dvs[k]
-        g_v[k] = g_v[k] - g_cross * dus[k]
-        g_dv.append(g_cross * us[k])
-        g_du.append(-g_cross * vs[k])
     g_z = -g * flat_doublet                                 # - z D_flat
     g_flat = -g * z
     g_dots = dict.fromkeys(dots, 0.0)
@@ -480,12 +475,8 @@ def _flat_source_bwd(res, g):
         g_v[k] = g_v[k] + sc * vs[k]
         g_z = g_z + sc * z
 
-    def fit(cots, primals):             # cotangents take their primal's shape
-        return tuple(jnp.broadcast_to(c, jnp.shape(p)) for c, p in zip(cots, primals,
-                                                                       strict=True))
-
-    return (fit(g_u, us), fit(g_v, vs), fit((g_z,), (z,))[0], fit(g_du, dus), fit(g_dv, dvs),
-            fit(g_d, ds), fit(g_inv_d, inv_ds), *fit(g_area, (a012, a023)), None)
+    return (_fit(g_u, us), _fit(g_v, vs), _fit(g_z, z), _fit(g_cross, cross), _fit(g_d, ds),
+            _fit(g_inv_d, inv_ds), _fit(g_area[0], a012), _fit(g_area[1], a023), None)
 
 
 _flat_source_vjp.defvjp(_flat_source_fwd, _flat_source_bwd)
@@ -509,6 +500,13 @@ def _warped_doublet(x, y, z, u, v, t, on_panel, fan=None):
     ax, ay, az = t["cx"] - x, t["cy"] - y, -z        # apex (area centroid, in the plane)
     total = (fan or _fan_solid_angle)(ax, ay, az, tuple(u), tuple(v), tuple(zc), on_panel)
     return jnp.where(on_panel, t["dself"], total)
+
+
+def _fit(cot, primal):
+    """A cotangent (or a list of them) in its primal's shape (or the tuple's shapes)."""
+    if isinstance(primal, tuple):
+        return tuple(_fit(c, p) for c, p in zip(cot, primal, strict=True))
+    return jnp.broadcast_to(cot, jnp.shape(primal))
 
 
 def _dot3(p, q):
@@ -598,13 +596,9 @@ def _fan_bwd(res, g):
     ga = along(a, g_ra, ga, ra)
     gb = [along(bs[k], g_rk[k], gb[k], rk[k]) for k in range(4)]
 
-    def fit(cot, primal):       # cotangents take their primal's shape
-        return jnp.broadcast_to(cot, jnp.shape(primal))
-
-    return (fit(ga[0], ax), fit(ga[1], ay), fit(ga[2], az),
-            tuple(fit(gb[k][0], us[k]) for k in range(4)),
-            tuple(fit(gb[k][1], vs[k]) for k in range(4)),
-            tuple(fit(gb[k][2], ws[k]) for k in range(4)), None)
+    return (_fit(ga[0], ax), _fit(ga[1], ay), _fit(ga[2], az),
+            _fit([gb[k][0] for k in range(4)], us), _fit([gb[k][1] for k in range(4)], vs),
+            _fit([gb[k][2] for k in range(4)], ws), None)
 
 
 _fan_solid_angle_vjp.defvjp(_fan_fwd, _fan_bwd)

@@ -106,9 +106,7 @@ def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_option
     options = ow.resolve_options(prop_ref, mesh_options)
     model_ref = ow.prepare(prop_ref, options)
     point_ref = ow.solve_point(model_ref, advance_ratio, conditions, settings)
-    # fixed lists: padding (size buckets, head room for rebuilds) only costs here
-    near_body = influence.trim_padding(model_ref.near.body)
-    near_wake = influence.trim_padding(ow._wake_near(model_ref, point_ref.wake_nodes))
+    near_body, near_wake = fixed_pair_lists(model_ref, point_ref)
     pitch_ref = point_ref.wake_pitch_m
     j = jnp.asarray(float(advance_ratio))
     pitch_ref = jax.lax.stop_gradient(pitch_ref)
@@ -121,6 +119,14 @@ def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_option
                          forward_mode=forward_mode)
 
     return evaluate
+
+
+def fixed_pair_lists(model: ow.OpenWaterModel, point):
+    """The body and wake pair lists of the reference solve ``point``, held fixed while the
+    design moves: without their padding (size buckets, head room for the wake alignment's
+    rebuilds), which would only cost gathers and scatters here."""
+    return (influence.trim_padding(model.near.body),
+            influence.trim_padding(ow._wake_near(model, point.wake_nodes)))
 
 
 @partial(jax.jit, static_argnames=("settings", "options", "forward_mode"))
