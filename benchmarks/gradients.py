@@ -1,7 +1,7 @@
 """Benchmark of design gradients through the whole BEM (issue 5).
 
     python benchmarks/gradients.py [--quick] [--json FILE] [--panels NC,MC [--no-fd]]
-        [--breakdown]
+        [--breakdown] [--passes]
 
 At the default mesh (``--quick``: a 10 x 8 coarse mesh), pressure Kutta, for the design
 space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in one run:
@@ -24,6 +24,15 @@ space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in o
 pass held at a time (body or wake, near-pair corrections or all-pairs far form), so the
 differences from "none" are those reverse passes in place (all compiled from the same traced
 evaluation, timed interleaved, best of REPEATS).
+
+``--passes`` adds ``pass_seconds``: each of the four influence passes alone (body / wake,
+near-pair corrections / all-pairs far form) at the same design, as a function of the panel
+centroids and corners, with a seeded random cotangent: ``forward``; ``reverse``, which is
+``jax.jit(jax.grad)`` of a loss linear in the pass' output (XLA then drops the pass' forward,
+whose value that gradient never needs, so only the custom VJP's recomputation and cotangent
+work run); and ``forward_and_reverse``, the same for a loss nonlinear in the output (sin),
+whose gradient needs the forward too. ``reverse`` is what the pass adds to the whole
+gradient, where its forward runs anyway for the solve.
 
 ``--panels NC,MC`` replaces the blade mesh (e.g. ``40,44``: 4 016 key panels, the issue's
 "about 4 000 body panels" memory check) and ``--no-fd`` skips the finite differences there.
@@ -64,6 +73,8 @@ def main(argv=None) -> int:
     ap.add_argument("--breakdown", action="store_true",
                     help="also time the gradient with the body / wake matrices or one "
                          "influence pass held constant")
+    ap.add_argument("--passes", action="store_true",
+                    help="also time each influence pass alone: forward, reverse alone, both")
     ap.add_argument("--fd-step", type=float, default=1e-3,
                     help="central-difference step as a fraction of each bound width")
     args = ap.parse_args(argv)
@@ -125,6 +136,7 @@ def main(argv=None) -> int:
         scale = np.max(np.abs(fd))
         max_rel = float((np.abs(g - fd) / np.maximum(np.abs(fd), 1e-3 * scale)).max())
     breakdown = _breakdown(space, x, mesh, settings, conditions) if args.breakdown else None
+    passes = _passes(space, x, mesh, settings, conditions) if args.passes else None
     counts = mesh_stats(build_mesh(prop, ow.resolve_options(prop, mesh)))
     key_panels = counts["blade_panels_per_blade"] + counts["hub_panels_per_sector"]
     out = {
@@ -143,6 +155,8 @@ def main(argv=None) -> int:
     }
     if breakdown:
         out["breakdown_gradient_seconds"] = breakdown
+    if passes:
+        out["pass_seconds"] = passes
     report(out, args.json)
     return 0
 
@@ -212,6 +226,57 @@ def _breakdown(space, x, mesh, settings, conditions):
             jax.block_until_ready(g(x, near_body, near_wake, point.wake_pitch_m))
             best[name] = min(best[name], time.perf_counter() - t)
     return best
+
+
+def _passes(space, x, mesh, settings, conditions):
+    """Seconds of each influence pass alone (best of REPEATS, compiled): see ``--passes``."""
+    from diffprop.bem import influence, solver
+    from diffprop.design import evaluate as ev
+    from diffprop.design.parameterisation import to_propeller
+
+    options = ow.resolve_options(to_propeller(space, x), mesh)
+    model = ow.prepare(to_propeller(space, x), options)
+    point = ow.solve_point(model, J_DESIGN, conditions, settings)
+    near_body, near_wake = ev.fixed_pair_lists(model, point)   # as open_water_function's
+    body = ow._body(model.mesh, point.wake_nodes)
+    centroids = solver.body_panels(body).centroids
+    body_corners = solver._copies(solver.body_panels(body).corners, body.blades)
+    wake_corners = solver._grouped_wake(body)
+    rng = np.random.default_rng(3)
+    out = {}
+    for side, corners, near, source in (("body", body_corners, near_body, True),
+                                        ("wake", wake_corners, near_wake, False)):
+        groups = int(np.prod(corners.shape[:-3]))
+        for kind in ("near", "far"):
+            def run(points, corners, kind=kind, near=near, source=source, groups=groups):
+                geom = influence.panel_geometry(corners.reshape(-1, 4, 3))
+                if kind == "near":
+                    parts = influence._near_corrections(points, geom, near, source, 1024)
+                else:
+                    parts = influence._far_matrices(points, geom, groups, source, None)
+                return [a for a in parts if a is not None]
+
+            shapes = [a.shape for a in jax.jit(run)(centroids, corners)]
+            cot = [jnp.asarray(rng.standard_normal(sh)) for sh in shapes]
+
+            def linear(p, c, run=run, cot=cot):
+                return sum(jnp.sum(a * g) for a, g in zip(run(p, c), cot, strict=True))
+
+            def nonlinear(p, c, run=run, cot=cot):
+                return sum(jnp.sum(jnp.sin(a) * g) for a, g in zip(run(p, c), cot, strict=True))
+
+            fns = {"forward": jax.jit(linear),
+                   "reverse": jax.jit(jax.grad(linear, argnums=(0, 1))),
+                   "forward_and_reverse": jax.jit(jax.grad(nonlinear, argnums=(0, 1)))}
+            for name, fn in fns.items():
+                jax.block_until_ready(fn(centroids, corners))
+                best = np.inf
+                for _ in range(REPEATS):
+                    t = time.perf_counter()
+                    jax.block_until_ready(fn(centroids, corners))
+                    best = min(best, time.perf_counter() - t)
+                out[f"{side}_{kind}.{name}"] = best
+    return out
 
 
 if __name__ == "__main__":
