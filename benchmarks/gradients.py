@@ -105,22 +105,9 @@ def main(argv=None) -> int:
     # and transposition in Python on every call) is reported beside it
     grad = jax.jit(jax.grad(eta))
 
-    def timed(fn):
-        """(first call, best of REPEATS later calls) in seconds, and the result: a single
-        timed call varied by up to 2x on the shared box."""
-        t = time.perf_counter()
-        jax.block_until_ready(fn(x))
-        first = time.perf_counter() - t
-        best = np.inf
-        for _ in range(REPEATS):
-            t = time.perf_counter()
-            out = jax.block_until_ready(fn(x))
-            best = min(best, time.perf_counter() - t)
-        return first, best, out
-
-    fwd_first, fwd, _ = timed(eta)
-    grad_first, grad_s, g = timed(grad)
-    _, grad_eager_s, _ = timed(jax.grad(eta))
+    fwd_first, fwd, _ = _timed(eta, x)
+    grad_first, grad_s, g = _timed(grad, x)
+    _, grad_eager_s, _ = _timed(jax.grad(eta), x)
     g = np.asarray(g)
 
     n = x.size
@@ -161,6 +148,33 @@ def main(argv=None) -> int:
     return 0
 
 
+def _timed(fn, *args):
+    """(first call, best of REPEATS later calls) in seconds, and the result: a single timed
+    call varied by up to 2x on the shared box."""
+    t = time.perf_counter()
+    jax.block_until_ready(fn(*args))
+    first = time.perf_counter() - t
+    best = np.inf
+    for _ in range(REPEATS):
+        t = time.perf_counter()
+        out = jax.block_until_ready(fn(*args))
+        best = min(best, time.perf_counter() - t)
+    return first, best, out
+
+
+def _reference(space, x, mesh, settings, conditions):
+    """The concrete reference solve at ``x`` and its fixed pair lists, as
+    ``open_water_function`` makes them: (options, model, point, near_body, near_wake)."""
+    from diffprop.design import evaluate as ev
+    from diffprop.design.parameterisation import to_propeller
+
+    prop = to_propeller(space, x)
+    options = ow.resolve_options(prop, mesh)
+    model = ow.prepare(prop, options)
+    point = ow.solve_point(model, J_DESIGN, conditions, settings)
+    return (options, model, point, *ev.fixed_pair_lists(model, point))
+
+
 def _breakdown(space, x, mesh, settings, conditions):
     """Gradient seconds with the body matrices, the wake matrix or both held constant, and
     with one influence pass held at a time (the near-pair corrections or the all-pairs far
@@ -168,12 +182,8 @@ def _breakdown(space, x, mesh, settings, conditions):
     from "none" are those passes' reverse costs in place."""
     from diffprop.bem import influence, solver
     from diffprop.design import evaluate as ev
-    from diffprop.design.parameterisation import to_propeller
 
-    options = ow.resolve_options(to_propeller(space, x), mesh)
-    model = ow.prepare(to_propeller(space, x), options)
-    point = ow.solve_point(model, J_DESIGN, conditions, settings)
-    near_body, near_wake = ev.fixed_pair_lists(model, point)   # as open_water_function's
+    options, _, point, near_body, near_wake = _reference(space, x, mesh, settings, conditions)
     body_fn, wake_fn = solver.assemble_body, solver.assemble_wake
     near_fn, far_fn = influence._near_corrections, influence._far_matrices
     held = {"none": set(), "body_matrices": {"body"}, "wake_matrix": {"wake"},
@@ -231,16 +241,12 @@ def _breakdown(space, x, mesh, settings, conditions):
 def _passes(space, x, mesh, settings, conditions):
     """Seconds of each influence pass alone (best of REPEATS, compiled): see ``--passes``."""
     from diffprop.bem import influence, solver
-    from diffprop.design import evaluate as ev
-    from diffprop.design.parameterisation import to_propeller
 
-    options = ow.resolve_options(to_propeller(space, x), mesh)
-    model = ow.prepare(to_propeller(space, x), options)
-    point = ow.solve_point(model, J_DESIGN, conditions, settings)
-    near_body, near_wake = ev.fixed_pair_lists(model, point)   # as open_water_function's
+    _, model, point, near_body, near_wake = _reference(space, x, mesh, settings, conditions)
     body = ow._body(model.mesh, point.wake_nodes)
-    centroids = solver.body_panels(body).centroids
-    body_corners = solver._copies(solver.body_panels(body).corners, body.blades)
+    panels = solver.body_panels(body)
+    centroids = panels.centroids
+    body_corners = solver._copies(panels.corners, body.blades)
     wake_corners = solver._grouped_wake(body)
     rng = np.random.default_rng(3)
     out = {}
@@ -269,13 +275,7 @@ def _passes(space, x, mesh, settings, conditions):
                    "reverse": jax.jit(jax.grad(linear, argnums=(0, 1))),
                    "forward_and_reverse": jax.jit(jax.grad(nonlinear, argnums=(0, 1)))}
             for name, fn in fns.items():
-                jax.block_until_ready(fn(centroids, corners))
-                best = np.inf
-                for _ in range(REPEATS):
-                    t = time.perf_counter()
-                    jax.block_until_ready(fn(centroids, corners))
-                    best = min(best, time.perf_counter() - t)
-                out[f"{side}_{kind}.{name}"] = best
+                out[f"{side}_{kind}.{name}"] = _timed(fn, centroids, corners)[1]
     return out
 
 

@@ -381,11 +381,11 @@ def _flat_source_terms(us, vs, z, cross, ds, inv_ds, a012, a023, on_panel):
 
 def _flat_source(us, vs, z, cross, ds, inv_ds, a012, a023, on_panel):
     """Source potential of the flat (projected) quadrilateral, Hess & Smith / Newman (1986):
-    ``S = sum_k a_k L_k - z D_flat`` with ``a_k = u_k dv_k - v_k du_k`` (``cross``, the
-    signed distance
-    to edge k times its length ``d_k``), ``L_k = ln((r_k + r_k+1 + d_k) / (r_k + r_k+1 - d_k))
-    / d_k`` and ``D_flat`` the flat panel's solid angle (triangles (0,1,2), (0,2,3), van
-    Oosterom & Strackee, as ``2 arg((den1 + i num1)(den2 + i num2))``).
+    ``S = sum_k a_k L_k - z D_flat`` with ``a_k = u_k dv_k - v_k du_k`` (``cross``: the
+    signed distance to edge k times its length ``d_k``),
+    ``L_k = ln((r_k + r_k+1 + d_k) / (r_k + r_k+1 - d_k)) / d_k`` and ``D_flat`` the flat
+    panel's solid angle (triangles (0,1,2), (0,2,3), van Oosterom & Strackee, as
+    ``2 arg((den1 + i num1)(den2 + i num2))``).
     ``us, vs``: corners minus the point, in the panel plane; ``z``: the point's height
     (0 on the panel); ``ds, inv_ds``: edge lengths and their inverses."""
     terms = _flat_source_terms(us, vs, z, cross, ds, inv_ds, a012, a023, on_panel)
@@ -425,8 +425,9 @@ def _flat_source_vjp(us, vs, z, cross, ds, inv_ds, a012, a023, on_panel):
 
 
 def _flat_source_fwd(*args):
+    _, _, z, cross, _, inv_ds, *_ = args
     terms = _flat_source_terms(*args)
-    value, flat_doublet = _flat_source_value(args[2], args[3], args[5], terms)
+    value, flat_doublet = _flat_source_value(z, cross, inv_ds, terms)
     return value, (args, terms, flat_doublet)
 
 
