@@ -2,6 +2,8 @@
 
 import json
 
+from diffprop.io.output import atomic_write_text
+
 
 def report(out: dict, json_path: str | None) -> None:
     names = [f"{k}.{sub}" if isinstance(v, dict) else k
@@ -14,6 +16,5 @@ def report(out: dict, json_path: str | None) -> None:
                 print(f"{k + '.' + sub:{width}s} {val:.4g}")
             continue
         print(f"{k:{width}s} {v:.4g}" if isinstance(v, float) else f"{k:{width}s} {v}")
-    if json_path:
-        with open(json_path, "w") as fh:
-            json.dump(out, fh, indent=2)
+    if json_path:   # atomically: an interrupted run leaves the previous results whole
+        atomic_write_text(json_path, json.dumps(out, indent=2))
