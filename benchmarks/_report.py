@@ -1,8 +1,42 @@
-"""Shared output of the benchmark scripts: a two-column table on stdout and optional JSON."""
+"""Shared by the benchmark scripts: a best-of timer, and the output (a two-column table on
+stdout and optional JSON)."""
 
 import json
+import resource
+import time
+from typing import Any, NamedTuple
+
+import jax
 
 from diffprop.io.output import atomic_write_text
+
+
+class Timing(NamedTuple):
+    first: float     # wall seconds of the first call (compile included when it compiles)
+    best: float      # best wall seconds of the ``repeats`` later calls
+    cores: float     # CPU seconds per wall second in that best call (getrusage)
+    out: Any         # the result of the last call
+
+
+def _cpu_seconds() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
+def best_of(fn, *args, repeats: int) -> Timing:
+    """Time ``fn(*args)`` (blocking on its result): the first call, then the best of
+    ``repeats`` more (a single call varied by up to 2x on the shared box)."""
+    t = time.perf_counter()
+    out = jax.block_until_ready(fn(*args))
+    first = time.perf_counter() - t
+    best, cores = float("inf"), 0.0
+    for _ in range(repeats):
+        t, c = time.perf_counter(), _cpu_seconds()
+        out = jax.block_until_ready(fn(*args))
+        wall = time.perf_counter() - t
+        if wall < best:
+            best, cores = wall, (_cpu_seconds() - c) / wall
+    return Timing(first, best, cores, out)
 
 
 def report(out: dict, json_path: str | None) -> None:

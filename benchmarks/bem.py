@@ -28,7 +28,7 @@ import warnings
 
 import jax
 import numpy as np
-from _report import report
+from _report import best_of, report
 
 import diffprop  # noqa: F401
 from diffprop.bem import influence, solver
@@ -121,16 +121,6 @@ def main(argv=None) -> int:
     return 0
 
 
-def _best_of(fn, repeats=3):
-    jax.block_until_ready(fn())
-    best = float("inf")
-    for _ in range(repeats):
-        t = time.perf_counter()
-        jax.block_until_ready(fn())
-        best = min(best, time.perf_counter() - t)
-    return best
-
-
 def stage_seconds(model, point, j, owc, settings) -> dict:
     """Compiled wall time of each stage at one J (best of 3): where a curve's time goes."""
     body0 = ow._body(model.mesh, None)
@@ -157,18 +147,18 @@ def stage_seconds(model, point, j, owc, settings) -> dict:
     kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
               max_iterations=settings.kutta_max_iterations, friction=settings.friction)
     jj = jax.numpy.asarray(float(j))
-    return {
-        "body_far": _best_of(lambda: far_b(pts, body_corners)),
-        "body_near": _best_of(lambda: near_bf(pts, body_corners, near_b)),
-        "body_lu": _best_of(lambda: lu(model.matrices.dipole).lu),
-        "body_pair_search": _best_of(lambda: solver.body_near_pairs(body0).valid),
-        "wake_far": _best_of(lambda: far_w(pts, wake_corners)),
-        "wake_near": _best_of(lambda: near_wf(pts, wake_corners, near_w)),
-        "wake_pair_search": _best_of(lambda: ow._wake_near(model, point.wake_nodes).valid),
-        "solve_with_wake": _best_of(lambda: ow._solve_with_wake(
-            model, point.wake_nodes, near_w, jj, owc.conditions, **kw)[1].thrust_coefficient),
+    stages = {
+        "body_far": lambda: far_b(pts, body_corners),
+        "body_near": lambda: near_bf(pts, body_corners, near_b),
+        "body_lu": lambda: lu(model.matrices.dipole).lu,
+        "body_pair_search": lambda: solver.body_near_pairs(body0).valid,
+        "wake_far": lambda: far_w(pts, wake_corners),
+        "wake_near": lambda: near_wf(pts, wake_corners, near_w),
+        "wake_pair_search": lambda: ow._wake_near(model, point.wake_nodes).valid,
+        "solve_with_wake": lambda: ow._solve_with_wake(
+            model, point.wake_nodes, near_w, jj, owc.conditions, **kw)[1].thrust_coefficient,
     }
-
+    return {name: best_of(fn, repeats=3).best for name, fn in stages.items()}
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -48,7 +48,7 @@ import warnings
 import jax
 import jax.numpy as jnp
 import numpy as np
-from _report import report
+from _report import best_of, report
 
 import diffprop  # noqa: F401
 from diffprop.bem import openwater as ow
@@ -105,9 +105,9 @@ def main(argv=None) -> int:
     # and transposition in Python on every call) is reported beside it
     grad = jax.jit(jax.grad(eta))
 
-    fwd_first, fwd, _ = _timed(eta, x)
-    grad_first, grad_s, g = _timed(grad, x)
-    _, grad_eager_s, _ = _timed(jax.grad(eta), x)
+    fwd_first, fwd, *_ = best_of(eta, x, repeats=REPEATS)
+    grad_first, grad_s, _, g = best_of(grad, x, repeats=REPEATS)
+    grad_eager_s = best_of(jax.grad(eta), x, repeats=REPEATS).best
     g = np.asarray(g)
 
     n = x.size
@@ -146,20 +146,6 @@ def main(argv=None) -> int:
         out["pass_seconds"] = passes
     report(out, args.json)
     return 0
-
-
-def _timed(fn, *args):
-    """(first call, best of REPEATS later calls) in seconds, and the result: a single timed
-    call varied by up to 2x on the shared box."""
-    t = time.perf_counter()
-    jax.block_until_ready(fn(*args))
-    first = time.perf_counter() - t
-    best = np.inf
-    for _ in range(REPEATS):
-        t = time.perf_counter()
-        out = jax.block_until_ready(fn(*args))
-        best = min(best, time.perf_counter() - t)
-    return first, best, out
 
 
 def _reference(space, x, mesh, settings, conditions):
@@ -275,7 +261,8 @@ def _passes(space, x, mesh, settings, conditions):
                    "reverse": jax.jit(jax.grad(linear, argnums=(0, 1))),
                    "forward_and_reverse": jax.jit(jax.grad(nonlinear, argnums=(0, 1)))}
             for name, fn in fns.items():
-                out[f"{side}_{kind}.{name}"] = _timed(fn, centroids, corners)[1]
+                out[f"{side}_{kind}.{name}"] = best_of(fn, centroids, corners,
+                                                         repeats=REPEATS).best
     return out
 
 

@@ -7,7 +7,7 @@ runs it on one thread inside a ``while`` loop (``lax.map``, ``lax.scan``); two i
 loops do not run concurrently. Every influence pass of the solver runs in such loops, for
 memory (and, in reverse mode, for cache residency), which is why their reverse passes cannot
 use a second core (docs/design.md, "Where 3 stands"). Measured here, best of REPEATS, with the
-CPU seconds per wall second from ``getrusage`` (``*_cores``):
+CPU seconds per wall second from ``getrusage`` (``*_cores``) in that call:
 
 * ``synthetic``: six rounds of sin and sqrt on a 1024 x 4096 array, at the top level, under
   ``vmap`` over 8 chunks, as ``lax.map`` over 8 chunks, and as two ``lax.map`` over the halves;
@@ -21,14 +21,13 @@ CPU seconds per wall second from ``getrusage`` (``*_cores``):
 from __future__ import annotations
 
 import argparse
-import resource
-import time
 import warnings
+from functools import partial
 
 import jax
 import jax.numpy as jnp
 import numpy as np
-from _report import report
+from _report import best_of, report
 
 import diffprop  # noqa: F401  (float64)
 from diffprop.bem import influence, solver
@@ -38,24 +37,7 @@ from diffprop.io.case import load_case
 from diffprop.io.propeller import load_propeller
 
 REPEATS = 8
-
-
-def _cpu_seconds() -> float:
-    usage = resource.getrusage(resource.RUSAGE_SELF)
-    return usage.ru_utime + usage.ru_stime
-
-
-def _timed(fn, *args):
-    """(best wall seconds, CPU seconds per wall second in that call) after one warm-up."""
-    jax.block_until_ready(fn(*args))
-    best, cores = np.inf, 0.0
-    for _ in range(REPEATS):
-        t, c = time.perf_counter(), _cpu_seconds()
-        jax.block_until_ready(fn(*args))
-        wall = time.perf_counter() - t
-        if wall < best:
-            best, cores = wall, (_cpu_seconds() - c) / wall
-    return best, cores
+_best = partial(best_of, repeats=REPEATS)
 
 
 def _rounds(v):
@@ -77,7 +59,7 @@ def _synthetic():
 
     variants = {"top_level": _rounds, "vmap_8": lambda v: jax.vmap(_rounds)(
         v.reshape(8, -1, rows)).reshape(v.shape), "lax_map_8": mapped, "two_lax_maps": two_maps}
-    return {name: _timed(jax.jit(fn), x) for name, fn in variants.items()}
+    return {name: _best(jax.jit(fn), x) for name, fn in variants.items()}
 
 
 def _scan_vjp(points, flat, g_s, g_d, blocks):
@@ -108,22 +90,22 @@ def _body_far():
     model = ow.prepare(prop, MeshOptions())
     body = ow._body(model.mesh, None)
     panels = solver.body_panels(body)
-    points = panels.centroids[:1296]         # the default mesh has 1 296 key panels
+    points = panels.centroids
     corners = solver._copies(panels.corners, body.blades)
     geom = jax.jit(lambda c: influence.panel_geometry(c.reshape(-1, 4, 3)))(corners)
     flat = influence._flat_soa(influence._panel_soa(geom))
     forward = {
-        "as_solved": _timed(jax.jit(lambda p, g: influence._far_matrices(p, g, body.blades,
+        "as_solved": _best(jax.jit(lambda p, g: influence._far_matrices(p, g, body.blades,
                                                                          True, None)),
                             points, geom),
-        "one_block": _timed(jax.jit(lambda p, f: _one_block(p, f, body.blades)), points, flat),
+        "one_block": _best(jax.jit(lambda p, f: _one_block(p, f, body.blades)), points, flat),
     }
     rng = np.random.default_rng(1)
     shape = (points.shape[0], flat[0].shape[0])
     g_s, g_d = (jnp.asarray(rng.standard_normal(shape)) for _ in range(2))
-    vjp = {"one_block": _timed(jax.jit(influence._far_bwd), points, flat, g_s, g_d)}
+    vjp = {"one_block": _best(jax.jit(influence._far_bwd), points, flat, g_s, g_d)}
     for blocks in (4, 48):
-        vjp[f"scan_{blocks}_blocks"] = _timed(
+        vjp[f"scan_{blocks}_blocks"] = _best(
             jax.jit(lambda p, f, a, b, k=blocks: _scan_vjp(p, f, a, b, k)), points, flat, g_s, g_d)
     return forward, vjp
 
@@ -137,8 +119,8 @@ def main(argv=None) -> int:
     forward, vjp = _body_far()
     sections += [("body_far_forward", forward), ("body_far_vjp", vjp)]
     for section, rows in sections:
-        out[f"{section}_seconds"] = {k: float(v[0]) for k, v in rows.items()}
-        out[f"{section}_cores"] = {k: float(v[1]) for k, v in rows.items()}
+        out[f"{section}_seconds"] = {k: float(v.best) for k, v in rows.items()}
+        out[f"{section}_cores"] = {k: float(v.cores) for k, v in rows.items()}
     report(out, args.json)
     return 0
 
