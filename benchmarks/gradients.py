@@ -1,14 +1,15 @@
 """Benchmark of design gradients through the whole BEM (issue 5).
 
     python benchmarks/gradients.py [--quick] [--json FILE] [--panels NC,MC [--no-fd]]
-        [--breakdown] [--passes]
+        [--breakdown] [--passes] [--closure]
 
 At the default mesh (``--quick``: a 10 x 8 coarse mesh), pressure Kutta, for the design
 space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in one run:
 
 * ``forward_seconds``: one evaluation of eta (compiled; compile excluded);
 * ``gradient_seconds``: reverse-mode gradient of eta w.r.t. all n variables,
-  ``jax.jit(jax.grad(eta))`` (one compiled program);
+  ``jax.jit(jax.grad(lambda f, x: f(x)["eta"], argnums=1))(f, x)`` (one compiled program;
+  the evaluation ``f`` is a pytree, so its pair lists are arguments of that program);
 * ``grad_over_forward``: their ratio (goal <= 3);
 * ``gradient_unjitted_seconds``, ``unjitted_grad_over_forward``: the same with a bare
   ``jax.grad(eta)`` (the forward and reverse parts as two programs, with partial evaluation
@@ -18,6 +19,10 @@ space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in o
 * ``max_rel_error``: per-variable AD vs central FD (step ``--fd-step`` of each bound width,
   default 1e-3, at a seeded random admissible design);
 * ``peak_rss_mb``.
+
+``--closure`` adds ``gradient_closure_seconds`` and ``gradient_closure_compile_seconds``:
+the same gradient jitted as a closure over ``f`` (``jax.jit(jax.grad(lambda x:
+f(x)["eta"]))``), whose pair lists become constants embedded in the compiled program.
 
 ``--breakdown`` adds ``breakdown_gradient_seconds``: the gradient with the body matrices
 (A, S), the wake matrix W, or both held constant (``stop_gradient``), and with one influence
@@ -75,6 +80,8 @@ def main(argv=None) -> int:
                          "influence pass held constant")
     ap.add_argument("--passes", action="store_true",
                     help="also time each influence pass alone: forward, reverse alone, both")
+    ap.add_argument("--closure", action="store_true",
+                    help="also time the gradient jitted as a closure over f")
     ap.add_argument("--fd-step", type=float, default=1e-3,
                     help="central-difference step as a fraction of each bound width")
     args = ap.parse_args(argv)
@@ -100,14 +107,23 @@ def main(argv=None) -> int:
                             conditions=conditions)
     setup_s = time.perf_counter() - t
     eta = lambda x: f(x)["eta"]     # f calls one jitted program: the forward is compiled
-    # the gradient compiled as one program too, as an optimisation loop would use it; the
-    # un-jitted jax.grad (two programs, residuals handed between them, partial evaluation
-    # and transposition in Python on every call) is reported beside it
-    grad = jax.jit(jax.grad(eta))
+    # the gradient compiled as one program too, as an optimisation loop would use it, with f
+    # (a pytree) as its argument; the un-jitted jax.grad (two programs, residuals handed
+    # between them, partial evaluation and transposition in Python on every call) is
+    # reported beside it
+    grad_f = jax.jit(jax.grad(lambda f, x: f(x)["eta"], argnums=1))
+    grad = lambda x: grad_f(f, x)
 
     fwd_first, fwd, *_ = best_of(eta, x, repeats=REPEATS)
     grad_first, grad_s, _, g = best_of(grad, x, repeats=REPEATS)
     grad_eager_s = best_of(jax.grad(eta), x, repeats=REPEATS).best
+    closure = None
+    if args.closure:
+        timing = best_of(jax.jit(jax.grad(eta)), x, repeats=REPEATS)
+        closure = {"gradient_closure_seconds": timing.best,
+                   "gradient_closure_compile_seconds": timing.first - timing.best,
+                   "gradient_closure_max_difference": float(np.max(np.abs(
+                       np.asarray(timing.out) - np.asarray(g))))}
     g = np.asarray(g)
 
     n = x.size
@@ -140,6 +156,8 @@ def main(argv=None) -> int:
         "fd_step": args.fd_step, "max_rel_error": max_rel,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
+    if closure:
+        out.update(closure)
     if breakdown:
         out["breakdown_gradient_seconds"] = breakdown
     if passes:

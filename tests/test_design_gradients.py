@@ -11,6 +11,8 @@ The checks use a coarse mesh (10 x 8 per blade) to stay inside the CI budget; a 
 check on the default mesh is ``benchmarks/gradients.py``.
 """
 
+import math
+import re
 import warnings
 
 import jax
@@ -30,6 +32,11 @@ MESH = MeshOptions(chordwise_panels=10, radial_panels=8, wake_panels=16,
                    hub_upstream_panels=4, hub_downstream_panels=4, hub_circumferential_panels=4)
 
 
+#: pair-list lengths shared by every evaluation here (57 344 body and 73 728-77 824 wake pairs
+#: at the designs below), so the tests share compiled programs instead of compiling their own
+PAIR_LIST_LENGTHS = (61440, 81920)
+
+
 def _space():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -45,7 +52,8 @@ def _directional_check(settings, j, seed, rtol, base=False):
     if base:
         x = jnp.zeros_like(x)               # the base design: DTMB 4119's zero skew and rake
     f = open_water_function(space, j, mesh_options=MESH, settings=settings, x_ref=x,
-                            conditions=ow.OpenWaterConditions(reynolds_07R=1e6))
+                            conditions=ow.OpenWaterConditions(reynolds_07R=1e6),
+                            pair_list_lengths=PAIR_LIST_LENGTHS)
     u = rng.normal(size=lo.size)
     v = jnp.asarray(u / np.linalg.norm(u) * (hi - lo))
 
@@ -95,3 +103,38 @@ def test_gradient_aligned_wake_and_forward_mode():
     v = jnp.ones_like(x) / np.sqrt(x.size)
     _, tangent = jax.jvp(lambda x: f(x, forward_mode=True)["eta"], (x,), (v,))
     np.testing.assert_allclose(float(tangent), float(jnp.dot(grad, v)), rtol=1e-9)
+
+
+_CONSTANT = re.compile(r"stablehlo\.constant dense<[^>]*> : tensor<((?:\d+x)+)[a-z]+\d*>")
+
+
+def _largest_constant(stablehlo_text):
+    """Element count of the largest array constant in a lowered program's StableHLO text."""
+    sizes = [math.prod(int(d) for d in m.group(1).split("x")[:-1])
+             for m in _CONSTANT.finditer(stablehlo_text)]
+    return max(sizes, default=1)
+
+
+def test_an_outer_jit_takes_the_evaluation_as_an_argument():
+    """``open_water_function`` returns a pytree (its pair lists, base propeller, reference
+    pitch and conditions are leaves), so ``jax.jit(lambda f, x: ...)(f, x)`` passes the pair
+    lists as arguments. Checked on the lowered programs: with ``f`` as an argument the largest
+    embedded constant is far smaller than the body pair list, while a closure over ``f``
+    embeds that list (the failure mode the pytree avoids, so the check can fail). Lowering
+    only, no XLA compile; the value of the flattened-and-rebuilt function equals ``f``'s."""
+    space = _space()
+    settings = ow.SolverSettings(kutta="pressure", wake_pitch="undisturbed")
+    f = open_water_function(space, 0.833, mesh_options=MESH, settings=settings,
+                            conditions=ow.OpenWaterConditions(reynolds_07R=1e6),
+                            pair_list_lengths=PAIR_LIST_LENGTHS)
+    x = jnp.zeros(bounds(space)[0].size)
+    leaves, tree = jax.tree_util.tree_flatten(f)
+    assert any(leaf is f.near_body.field_index for leaf in leaves)
+    assert any(leaf is f.near_wake.valid for leaf in leaves)
+    pairs = f.near_body.field_index.size
+    as_argument = jax.jit(lambda f, x: f(x)["eta"]).lower(f, x).as_text()
+    closure = jax.jit(lambda x: f(x)["eta"]).lower(x).as_text()
+    assert _largest_constant(as_argument) < pairs // 8, _largest_constant(as_argument)
+    assert _largest_constant(closure) >= pairs
+    rebuilt = jax.tree_util.tree_unflatten(tree, leaves)
+    assert float(rebuilt(x)["eta"]) == float(f(x)["eta"])

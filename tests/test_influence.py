@@ -304,6 +304,20 @@ def test_trim_padding_keeps_the_pairs_and_the_matrices():
     shuffled = dataclasses.replace(near, valid=near.valid[::-1])
     with pytest.raises(ValueError, match="valid pairs must come first"):
         inf.trim_padding(shuffled)
+    # pad_to_length: exactly the requested length, the valid pairs first and unchanged, the
+    # same matrices bit for bit; a length below the valid pairs is refused
+    longer = inf.pad_to_length(cut, near.count + 1000)
+    assert longer.field_index.shape[0] == near.count + 1000
+    assert float(np.sum(longer.valid)) == near.count
+    assert np.array_equal(np.asarray(longer.panel_index[:near.count]),
+                          np.asarray(near.panel_index[:near.count]))
+    padded = inf.influence_matrices(x, c, near=longer, pair_batch=256)
+    for a, b in zip(full, padded, strict=True):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
+    with pytest.raises(ValueError, match=f"allowed: >= {near.count}"):
+        inf.pad_to_length(near, near.count - 1)
+    with pytest.raises(ValueError, match="valid pairs must come first"):
+        inf.pad_to_length(shuffled, near.count + 10)
 
 
 # ----------------------------------------------------------------------- gradients

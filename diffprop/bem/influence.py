@@ -835,6 +835,27 @@ def trim_padding(near: NearPairs, multiple: int = 1024 * NEAR_BWD_MERGE) -> Near
                                valid=near.valid[:length])
 
 
+def pad_to_length(near: NearPairs, length: int, *, name: str = "pair list") -> NearPairs:
+    """The list cut to its valid pairs and padded (valid 0, pair (0, 0)) to exactly ``length``
+    (concrete arrays, outside jit). Lists of equal length share compiled programs, e.g. the
+    design evaluations built at different reference designs. ``ValueError`` if ``length`` is
+    smaller than the number of valid pairs."""
+    valid = np.asarray(near.valid)
+    n = int(np.count_nonzero(valid))
+    if n and not np.all(valid[:n] > 0):
+        raise ValueError(f"{name}: the valid pairs must come first")
+    length = int(length)
+    if length < n:
+        raise ValueError(f"{name}: length {length} is below its {n} pairs; allowed: >= {n}")
+
+    def fit(a):
+        a = np.asarray(a)[:n]
+        return jnp.asarray(np.concatenate([a, np.zeros(length - n, a.dtype)]))
+
+    return dataclasses.replace(near, field_index=fit(near.field_index),
+                               panel_index=fit(near.panel_index), valid=fit(near.valid))
+
+
 def uncovered_pairs(near: NearPairs, field_points, corners) -> int:
     """Number of pairs now inside ``far_factor`` that ``near`` lacks (concrete arrays).
 

@@ -3,6 +3,7 @@
     f = open_water_function(space, 0.833, mesh_options=..., conditions=..., settings=...)
     out = f(x)                    # dict of KT, KQ, eta, Cp_min_soft (per strip), traced
     jax.grad(lambda x: f(x)["eta"])(x)
+    jax.jit(jax.grad(lambda f, x: f(x)["eta"], argnums=1))(f, x)   # f is a pytree
 
 What is differentiated, and how:
 * geometry: ``to_propeller`` -> ``build_mesh`` -> panels, all pure JAX;
@@ -30,6 +31,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from diffprop._pytree import pytree_dataclass, static_field
 from diffprop.bem import influence
 from diffprop.bem import openwater as ow
 from diffprop.bem.anderson import anderson_start, anderson_step
@@ -89,15 +91,59 @@ def _fixed_point_pitch(model, near_wake, advance_ratio, conditions, settings, in
     return p, change <= 1e-10, change
 
 
+@pytree_dataclass
+class OpenWaterFunction:
+    """The pure function ``x -> dict`` that :func:`open_water_function` returns, as a pytree.
+
+    Its arrays (the base propeller, the fixed pair lists, the reference wake pitch, J and the
+    conditions) are leaves, so an outer ``jax.jit`` can take the function as an argument:
+
+        grad_eta = jax.jit(jax.grad(lambda f, x: f(x)["eta"], argnums=1))
+        grad_eta(f, x)
+
+    A closure ``jax.jit(jax.grad(lambda x: f(x)["eta"]))`` works too, but it captures those
+    arrays as constants of the compiled program: XLA then embeds the pair lists (about
+    10^6 indices at the default mesh) and constant-folds what is computed from them alone
+    at compile time. Calling ``f(x)`` or ``jax.grad`` without an outer ``jit`` passes them
+    as arguments either way.
+    """
+
+    space: DesignSpace
+    near_body: influence.NearPairs
+    near_wake: influence.NearPairs
+    wake_pitch_ref: jax.Array
+    advance_ratio: jax.Array
+    conditions: ow.OpenWaterConditions
+    settings: ow.SolverSettings = static_field(default=ow.SolverSettings())
+    options: object = static_field(default=None)
+
+    def __call__(self, x, *, forward_mode: bool = False):
+        """KT, KQ, eta, KT_inviscid, KQ_inviscid, Cp_min_soft (per strip), kutta_converged,
+        wake_converged, wake_change at the design vector ``x``. ``forward_mode=True`` traces
+        the influence kernels without their custom VJPs, so ``jax.jvp``/``jax.jacfwd`` work
+        (reverse mode is faster with the default)."""
+        return _evaluate(self.space, jnp.asarray(x, float), self.near_body, self.near_wake,
+                         self.wake_pitch_ref, self.advance_ratio, self.conditions,
+                         settings=self.settings, options=self.options,
+                         forward_mode=forward_mode)
+
+
 def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_options=None,
                         conditions: ow.OpenWaterConditions | None = None,
-                        settings: ow.SolverSettings | None = None, x_ref=None):
+                        settings: ow.SolverSettings | None = None,
+                        x_ref=None, pair_list_lengths=None) -> OpenWaterFunction:
     """A pure function x -> dict(KT, KQ, eta, KT_inviscid, KQ_inviscid, Cp_min_soft,
-    kutta_converged, wake_converged) at one advance ratio.
+    kutta_converged, wake_converged) at one advance ratio (an :class:`OpenWaterFunction`).
 
     The concrete reference solve at ``x_ref`` (default: the base design) fixes the pair lists
     and the starting wake pitch. Cp_min_soft is the KS soft minimum per radial strip of
     Cp = (p - p0) / (0.5 rho n^2 D^2).
+
+    ``pair_list_lengths = (body, wake)`` pads the two fixed pair lists to those lengths
+    (default: cut to the next multiple of 4 096 pairs), so that functions built at different
+    ``x_ref`` (an optimisation that rebuilds its lists as the design moves, or a test suite)
+    have equal shapes and share one compiled program; a length below a list's pairs is a
+    ``ValueError``.
     """
     conditions = conditions or ow.OpenWaterConditions()
     settings = settings or ow.SolverSettings()
@@ -107,18 +153,17 @@ def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_option
     model_ref = ow.prepare(prop_ref, options)
     point_ref = ow.solve_point(model_ref, advance_ratio, conditions, settings)
     near_body, near_wake = fixed_pair_lists(model_ref, point_ref)
-    pitch_ref = point_ref.wake_pitch_m
-    j = jnp.asarray(float(advance_ratio))
-    pitch_ref = jax.lax.stop_gradient(pitch_ref)
-
-    def evaluate(x, *, forward_mode: bool = False):
-        """``forward_mode=True`` traces the influence kernels without their custom VJPs, so
-        ``jax.jvp``/``jax.jacfwd`` work (reverse mode is faster with the default)."""
-        return _evaluate(space, jnp.asarray(x, float), near_body, near_wake, pitch_ref, j,
-                         conditions, settings=settings, options=options,
-                         forward_mode=forward_mode)
-
-    return evaluate
+    if pair_list_lengths is not None:
+        body_length, wake_length = pair_list_lengths
+        near_body = influence.pad_to_length(near_body, body_length,
+                                            name="pair_list_lengths[0] (body)")
+        near_wake = influence.pad_to_length(near_wake, wake_length,
+                                            name="pair_list_lengths[1] (wake)")
+    return OpenWaterFunction(
+        space=space, near_body=near_body, near_wake=near_wake,
+        wake_pitch_ref=jax.lax.stop_gradient(point_ref.wake_pitch_m),
+        advance_ratio=jnp.asarray(float(advance_ratio)), conditions=conditions,
+        settings=settings, options=options)
 
 
 def fixed_pair_lists(model: ow.OpenWaterModel, point):
@@ -191,4 +236,4 @@ def open_water_sensitivities(space: DesignSpace, x, advance_ratio, *, mesh_optio
     }
 
 
-__all__ = ["open_water_function", "open_water_sensitivities"]
+__all__ = ["OpenWaterFunction", "open_water_function", "open_water_sensitivities"]
