@@ -1,7 +1,25 @@
 """Shared test set-up."""
 
+import os
+import tempfile
+
 import jax
 import pytest
+
+#: JAX's persistent compilation cache for one test run: the modules drop their compiled
+#: programs (below), and many of them compile the same solver programs again (the same
+#: case and mesh), which then load from this cache instead of going through XLA. One fresh
+#: directory per run (shared by pytest-xdist's workers through the environment), so the run
+#: time does not depend on earlier runs; set DIFFPROP_TEST_JAX_CACHE to keep one.
+_CACHE_ENV = "DIFFPROP_TEST_JAX_CACHE"
+
+
+def pytest_configure(config):
+    if not os.environ.get(_CACHE_ENV):
+        os.environ[_CACHE_ENV] = tempfile.mkdtemp(prefix="diffprop-jax-cache-")
+    jax.config.update("jax_compilation_cache_dir", os.environ[_CACHE_ENV])
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 
 @pytest.fixture(autouse=True, scope="module")
