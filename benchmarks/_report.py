@@ -39,6 +39,33 @@ def best_of(fn, *args, repeats: int) -> Timing:
     return Timing(first, best, cores, out)
 
 
+def interleaved_best_of(fns: dict, *args, repeats: int) -> tuple[dict, list]:
+    """Time several functions of the same arguments in alternation: each one's first call,
+    then ``repeats`` rounds that call every function once. Returns ``{name: Timing}`` (best
+    of the rounds) and the rounds' wall times ``[{name: seconds}]``, so that a ratio can
+    also be taken within each round, where the box's load is the same for both."""
+    first, outs = {}, {}
+    for name, fn in fns.items():
+        t = time.perf_counter()
+        outs[name] = jax.block_until_ready(fn(*args))
+        first[name] = time.perf_counter() - t
+    best = {name: (float("inf"), 0.0) for name in fns}
+    rounds = []
+    for _ in range(repeats):
+        walls = {}
+        for name, fn in fns.items():
+            t, c = time.perf_counter(), _cpu_seconds()
+            outs[name] = jax.block_until_ready(fn(*args))
+            wall = time.perf_counter() - t
+            walls[name] = wall
+            if wall < best[name][0]:
+                best[name] = (wall, (_cpu_seconds() - c) / wall)
+        rounds.append(walls)
+    timings = {name: Timing(first[name], best[name][0], best[name][1], outs[name])
+               for name in fns}
+    return timings, rounds
+
+
 def report(out: dict, json_path: str | None) -> None:
     names = [f"{k}.{sub}" if isinstance(v, dict) else k
              for k, v in out.items() for sub in (v if isinstance(v, dict) else [None])]

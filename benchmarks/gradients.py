@@ -10,7 +10,9 @@ space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in o
 * ``gradient_seconds``: reverse-mode gradient of eta w.r.t. all n variables,
   ``jax.jit(jax.grad(lambda f, x: f(x)["eta"], argnums=1))(f, x)`` (one compiled program;
   the evaluation ``f`` is a pytree, so its pair lists are arguments of that program);
-* ``grad_over_forward``: their ratio (goal <= 3);
+* ``grad_over_forward``: their ratio (goal <= 3); the two are called in alternation,
+  ``REPEATS`` rounds, each the best of its rounds; ``grad_over_forward_rounds`` gives the
+  range and median of the ratio within each round (the same box load for both);
 * ``gradient_unjitted_seconds``, ``unjitted_grad_over_forward``: the same with a bare
   ``jax.grad(eta)`` (the forward and reverse parts as two programs, with partial evaluation
   and transposition in Python on every call);
@@ -53,7 +55,7 @@ import warnings
 import jax
 import jax.numpy as jnp
 import numpy as np
-from _report import best_of, report
+from _report import best_of, interleaved_best_of, report
 
 import diffprop  # noqa: F401
 from diffprop.bem import openwater as ow
@@ -64,7 +66,7 @@ from diffprop.io.case import load_case
 from diffprop.io.propeller import load_propeller
 
 J_DESIGN = 0.833   # DTMB 4119's design advance ratio, where every timing is taken
-REPEATS = 5      # timed calls of the forward and the gradient (best one reported)
+REPEATS = 7      # timed rounds of the forward and the gradient (best one reported)
 
 
 def main(argv=None) -> int:
@@ -114,8 +116,11 @@ def main(argv=None) -> int:
     grad_f = jax.jit(jax.grad(lambda f, x: f(x)["eta"], argnums=1))
     grad = lambda x: grad_f(f, x)
 
-    fwd_first, fwd, *_ = best_of(eta, x, repeats=REPEATS)
-    grad_first, grad_s, _, g = best_of(grad, x, repeats=REPEATS)
+    # the forward and the gradient called in alternation, so both see the same box load
+    timed, rounds = interleaved_best_of({"forward": eta, "gradient": grad}, x, repeats=REPEATS)
+    fwd_first, fwd = timed["forward"].first, timed["forward"].best
+    grad_first, grad_s, g = timed["gradient"].first, timed["gradient"].best, timed["gradient"].out
+    round_ratios = sorted(r["gradient"] / r["forward"] for r in rounds)
     grad_eager_s = best_of(jax.grad(eta), x, repeats=REPEATS).best
     closure = None
     if args.closure:
@@ -148,9 +153,11 @@ def main(argv=None) -> int:
         "key_panels": int(key_panels), "variables": int(n),
         "wake_pitch": args.wake, "setup_seconds": setup_s,
         "forward_compile_seconds": fwd_first - fwd, "gradient_compile_seconds": grad_first - grad_s,
-        "timing": f"best of {REPEATS} calls",
+        "timing": f"best of {REPEATS} calls (forward and gradient: rounds in alternation)",
         "forward_seconds": fwd, "gradient_seconds": grad_s,
         "grad_over_forward": grad_s / fwd,
+        "grad_over_forward_rounds": f"{round_ratios[0]:.2f} .. {round_ratios[-1]:.2f}, "
+                                    f"median {float(np.median(round_ratios)):.2f}",
         "gradient_unjitted_seconds": grad_eager_s, "unjitted_grad_over_forward": grad_eager_s / fwd,
         "fd_seconds": fd_s, "fd_over_ad": fd_s / grad_s,
         "fd_step": args.fd_step, "max_rel_error": max_rel,
