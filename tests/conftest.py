@@ -1,6 +1,7 @@
 """Shared test set-up."""
 
 import os
+import shutil
 import tempfile
 
 import jax
@@ -14,12 +15,22 @@ import pytest
 _CACHE_ENV = "DIFFPROP_TEST_JAX_CACHE"
 
 
+_created_cache = []     # the directory this process made (the xdist controller), removed at exit
+
+
 def pytest_configure(config):
     if not os.environ.get(_CACHE_ENV):
         os.environ[_CACHE_ENV] = tempfile.mkdtemp(prefix="diffprop-jax-cache-")
+        _created_cache.append(os.environ[_CACHE_ENV])
     jax.config.update("jax_compilation_cache_dir", os.environ[_CACHE_ENV])
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+
+
+def pytest_unconfigure(config):
+    for path in _created_cache:
+        shutil.rmtree(path, ignore_errors=True)
+        os.environ.pop(_CACHE_ENV, None)
 
 
 @pytest.fixture(autouse=True, scope="module")
