@@ -26,17 +26,7 @@ def _cpu_seconds() -> float:
 def best_of(fn, *args, repeats: int) -> Timing:
     """Time ``fn(*args)`` (blocking on its result): the first call, then the best of
     ``repeats`` more (a single call varied by up to 2x on the shared box)."""
-    t = time.perf_counter()
-    out = jax.block_until_ready(fn(*args))
-    first = time.perf_counter() - t
-    best, cores = float("inf"), 0.0
-    for _ in range(repeats):
-        t, c = time.perf_counter(), _cpu_seconds()
-        out = jax.block_until_ready(fn(*args))
-        wall = time.perf_counter() - t
-        if wall < best:
-            best, cores = wall, (_cpu_seconds() - c) / wall
-    return Timing(first, best, cores, out)
+    return interleaved_best_of({"fn": fn}, *args, repeats=repeats)[0]["fn"]
 
 
 def interleaved_best_of(fns: dict, *args, repeats: int) -> tuple[dict, list]:

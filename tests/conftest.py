@@ -13,8 +13,6 @@ import pytest
 #: directory per run (shared by pytest-xdist's workers through the environment), so the run
 #: time does not depend on earlier runs; set DIFFPROP_TEST_JAX_CACHE to keep one.
 _CACHE_ENV = "DIFFPROP_TEST_JAX_CACHE"
-
-
 _created_cache = []     # the directory this process made (the xdist controller), removed at exit
 
 
@@ -30,6 +28,7 @@ def pytest_configure(config):
 def pytest_unconfigure(config):
     for path in _created_cache:
         shutil.rmtree(path, ignore_errors=True)
+    if _created_cache:
         os.environ.pop(_CACHE_ENV, None)
 
 

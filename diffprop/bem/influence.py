@@ -820,19 +820,23 @@ def find_near_pairs(field_points, corners, *, near_factor=NEAR_FACTOR, far_facto
     )
 
 
+def _valid_pairs(near: NearPairs, name: str) -> int:
+    """Number of valid pairs of ``near`` (concrete); they must come first."""
+    valid = np.asarray(near.valid)
+    n = int(np.count_nonzero(valid))
+    if n and not np.all(valid[:n] > 0):
+        raise ValueError(f"{name}: the valid pairs must come first")
+    return n
+
+
 def trim_padding(near: NearPairs, multiple: int = 1024 * NEAR_BWD_MERGE) -> NearPairs:
     """The list with its padding cut to the next multiple of ``multiple`` pairs (concrete
     arrays, outside jit; the valid entries come first). For lists that stay fixed while the
     geometry moves (the design evaluation): the padded chunks are skipped by the kernel, but
     each still costs its gathers and its cotangent scatter in reverse mode."""
-    valid = np.asarray(near.valid)
-    n = int(np.count_nonzero(valid))
-    if n and not np.all(valid[:n] > 0):
-        raise ValueError("trim_padding: the valid pairs must come first")
-    length = min(valid.shape[0], max(int(multiple), -(-n // int(multiple)) * int(multiple)))
-    return dataclasses.replace(near, field_index=near.field_index[:length],
-                               panel_index=near.panel_index[:length],
-                               valid=near.valid[:length])
+    n = _valid_pairs(near, "trim_padding")
+    length = min(near.valid.shape[0], max(int(multiple), -(-n // int(multiple)) * int(multiple)))
+    return pad_to_length(near, length, name="trim_padding")
 
 
 def pad_to_length(near: NearPairs, length: int, *, name: str = "pair list") -> NearPairs:
@@ -840,10 +844,7 @@ def pad_to_length(near: NearPairs, length: int, *, name: str = "pair list") -> N
     (concrete arrays, outside jit). Lists of equal length share compiled programs, e.g. the
     design evaluations built at different reference designs. ``ValueError`` if ``length`` is
     smaller than the number of valid pairs."""
-    valid = np.asarray(near.valid)
-    n = int(np.count_nonzero(valid))
-    if n and not np.all(valid[:n] > 0):
-        raise ValueError(f"{name}: the valid pairs must come first")
+    n = _valid_pairs(near, name)
     length = int(length)
     if length < n:
         raise ValueError(f"{name}: length {length} is below its {n} pairs; allowed: >= {n}")

@@ -114,8 +114,8 @@ class OpenWaterFunction:
     wake_pitch_ref: jax.Array
     advance_ratio: jax.Array
     conditions: ow.OpenWaterConditions
-    settings: ow.SolverSettings = static_field(default=ow.SolverSettings())
-    options: object = static_field(default=None)
+    settings: ow.SolverSettings = static_field()
+    options: object = static_field()        # the resolved MeshOptions
 
     def __call__(self, x, *, forward_mode: bool = False):
         """KT, KQ, eta, KT_inviscid, KQ_inviscid, Cp_min_soft (per strip), kutta_converged,
