@@ -82,7 +82,7 @@ def main(argv=None) -> int:
     compile_s = max(first - prepare_s - times[0], 0.0)
 
     # assembly alone (compiled), body + one wake
-    body = ow._body(model.mesh, p.wake_nodes)
+    body = ow.bem_body(model.mesh, p.wake_nodes)
     near = solver.NearLists(model.near.body, ow._wake_near(model, p.wake_nodes))
     asm = jax.jit(lambda b, nr: (solver.assemble_body(b, nr).dipole, solver.assemble_wake(b, nr)))
     jax.block_until_ready(asm(body, near))
@@ -123,8 +123,8 @@ def main(argv=None) -> int:
 
 def stage_seconds(model, point, j, owc, settings) -> dict:
     """Compiled wall time of each stage at one J (best of 3): where a curve's time goes."""
-    body0 = ow._body(model.mesh, None)
-    wake_body = ow._body(model.mesh, point.wake_nodes)
+    body0 = ow.bem_body(model.mesh, None)
+    wake_body = ow.bem_body(model.mesh, point.wake_nodes)
     panels = solver.body_panels(body0)
     pts = panels.centroids
     body_corners = solver._copies(panels.corners, body0.blades)

@@ -254,7 +254,7 @@ def _passes(space, x, mesh, settings, conditions):
     from diffprop.bem import influence, solver
 
     _, model, point, near_body, near_wake = _reference(space, x, mesh, settings, conditions)
-    body = ow._body(model.mesh, point.wake_nodes)
+    body = ow.bem_body(model.mesh, point.wake_nodes)
     panels = solver.body_panels(body)
     centroids = panels.centroids
     body_corners = solver._copies(panels.corners, body.blades)

@@ -88,7 +88,7 @@ def _body_far():
         warnings.simplefilter("ignore")
         prop = load_propeller(load_case("dtmb4119"))
     model = ow.prepare(prop, MeshOptions())
-    body = ow._body(model.mesh, None)
+    body = ow.bem_body(model.mesh, None)
     panels = solver.body_panels(body)
     points = panels.centroids
     corners = solver._copies(panels.corners, body.blades)

@@ -21,9 +21,11 @@ import numpy as np
 import pytest
 
 import diffprop  # noqa: F401
+from diffprop.bem import influence
 from diffprop.bem import openwater as ow
 from diffprop.design import bounds, make_design_space
-from diffprop.design.evaluate import open_water_function
+from diffprop.design.evaluate import open_water_function, pitch_jacobian, pitch_update
+from diffprop.design.parameterisation import to_propeller
 from diffprop.geometry.mesh import MeshOptions
 from diffprop.io.case import load_case
 from diffprop.io.propeller import load_propeller
@@ -94,10 +96,39 @@ def test_gradient_at_the_base_design():
                        seed=5, rtol=1e-5, base=True)
 
 
+def test_pitch_jacobian_by_colouring_equals_the_dense_jacobian():
+    """The wake-alignment adjoint's Jacobian dG/dp from six coloured JVPs of the wake matrix
+    (``pitch_jacobian``: column l of W depends only on the pitches of node rows l, l + 1)
+    against ``jax.jacfwd`` of the whole map G, at a random design's converged reference pitch
+    on the coarse mesh. Both are exact derivatives of the same function, so they agree to
+    rounding: bound 1e-10 of the largest entry (measured 2.5e-12). A colouring that mixed two
+    parameters' columns would be off by O(1)."""
+    space = _space()
+    lo, hi = bounds(space)
+    x = jnp.asarray(lo + (hi - lo) * np.random.default_rng(3).uniform(0.3, 0.7, lo.size))
+    settings = ow.SolverSettings(kutta="pressure", wake_pitch="aligned")
+    conditions = ow.OpenWaterConditions(reynolds_07R=1e6)
+    f = open_water_function(space, 0.833, mesh_options=MESH, settings=settings, x_ref=x,
+                            conditions=conditions, pair_list_lengths=PAIR_LIST_LENGTHS)
+    model = ow.build_model(to_propeller(space, x), f.options, f.near_body)
+    p = f.wake_pitch_ref
+    coloured = jax.jit(lambda m, nw, p: pitch_jacobian(m, nw, f.advance_ratio, conditions,
+                                                      settings, p))(model, f.near_wake, p)
+    with influence.forward_mode_kernels():
+        dense = jax.jit(jax.jacfwd(lambda p: pitch_update(
+            model, f.near_wake, f.advance_ratio, conditions, settings, p).ravel()))(p)
+    dense = np.asarray(dense).reshape(p.size, p.size)
+    assert np.abs(dense).max() > 1e-3          # a real coupling, not an empty Jacobian
+    np.testing.assert_allclose(np.asarray(coloured), dense, rtol=0,
+                               atol=1e-10 * np.abs(dense).max())
+
+
 @pytest.mark.slow
 def test_gradient_aligned_wake_and_forward_mode():
-    """Wake-aligned fixed point (custom_root) at the design J = 0.833: AD vs FD within 1e-5,
-    and forward mode (jvp) equals reverse mode (grad . v) to 1e-9."""
+    """Wake-aligned fixed point at the design J = 0.833: reverse mode (the adjoint custom VJP
+    of ``_adjoint_fixed_point``) against FD within 1e-5 (measured 6.2e-6), and forward mode
+    (jvp, ``custom_root``'s implicit JVP) equals reverse mode (grad . v) to 1e-9 (measured
+    1.2e-12): the two implicit rules agree."""
     f, x, grad = _directional_check(ow.SolverSettings(kutta="pressure", wake_pitch="aligned"),
                                     0.833, seed=11, rtol=1e-5)
     v = jnp.ones_like(x) / np.sqrt(x.size)

@@ -71,7 +71,7 @@ def test_wake_pair_list_reuse_rule_keeps_every_needed_pair():
     near = ow._wake_near(model, nodes)
     moved = ow.wake_nodes_for(model, pitch * (1 + 1e-4))
     assert ow.wake_list_covers(nodes, moved)
-    body = ow._body(model.mesh, moved)
+    body = ow.bem_body(model.mesh, moved)
     points = solver.body_panels(body).centroids
     # the solver's lists drop their pair count from the static structure: put it back
     counted = dataclasses.replace(near, count=int(np.sum(np.asarray(near.valid))))

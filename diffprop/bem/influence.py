@@ -935,6 +935,12 @@ def _use_custom_vjp() -> bool:
     return _CUSTOM_VJP[-1]
 
 
+def custom_vjp_kernels_active() -> bool:
+    """True unless ``forward_mode_kernels()`` is active (callers that pick a reverse-mode-only
+    derivative rule, e.g. a custom VJP, ask this)."""
+    return _use_custom_vjp()
+
+
 class forward_mode_kernels:
     """Context manager: trace the kernels without custom VJPs (for jax.jvp / jacfwd)."""
 

@@ -135,7 +135,9 @@ class OpenWaterModel:
     options: object = static_field(default=None)
 
 
-def _body(mesh, wake_nodes):
+def bem_body(mesh, wake_nodes):
+    """The key body of the solver (blade and hub sector patches, Z blades, the tip-closure
+    strips) with the wake sheet ``wake_nodes`` (None: non-lifting, for the body matrices)."""
     return solver.BemBody(
         (mesh.blade_nodes, mesh.hub_nodes), wake_nodes, mesh.blades,
         patch_flips=(mesh_mod.blade_flip(mesh.rotation), mesh_mod.hub_flip(mesh.rotation)),
@@ -158,7 +160,7 @@ def build_model(propeller: Propeller, options, near_body) -> OpenWaterModel:
     """
     mesh = mesh_mod.build_mesh(propeller, options)
     near = solver.NearLists(near_body, None)
-    matrices = solver.assemble_body(_body(mesh, None), near)
+    matrices = solver.assemble_body(bem_body(mesh, None), near)
     factors = solver.factorise(matrices.dipole)
     tab = interpolate_table(propeller.table, mesh.node_r_m / mesh.radius_m,
                             hub_radius_ratio=propeller.hub_radius_ratio,
@@ -173,7 +175,7 @@ def prepare(propeller: Propeller, options=None) -> OpenWaterModel:
     options = resolve_options(propeller, options)
     mesh = mesh_mod.build_mesh(propeller, options)
     mesh_mod.check_mesh(mesh, propeller.name)
-    near_b = solver.body_near_pairs(_body(mesh, None))
+    near_b = solver.body_near_pairs(bem_body(mesh, None))
     return _build_model_jit(propeller, options, near_b)
 
 
@@ -250,21 +252,41 @@ def wake_nodes_for(model: OpenWaterModel, wake_pitch_m):
         ultimate_pitch_m=wake_pitch_m[1], contraction=opts.wake_contraction)
 
 
-def solve_with_wake(model: OpenWaterModel, wake_nodes, near_wake, advance_ratio,
-                     conditions: OpenWaterConditions, *, kutta, tolerance, max_iterations,
-                     friction):
-    body = _body(model.mesh, wake_nodes)
-    near = solver.NearLists(model.near.body, near_wake)
-    w = solver.assemble_wake(body, near)
+def wake_matrix(model: OpenWaterModel, wake_nodes, near_wake):
+    """W (N, MC): the doublet influence of each wake strip (all Z copies) on the key body's
+    collocation points, for the sheet ``wake_nodes``. Column l depends only on the sheet's
+    node rows l and l + 1 (strip l's panels)."""
+    body = bem_body(model.mesh, wake_nodes)
+    return solver.assemble_wake(body, solver.NearLists(model.near.body, near_wake))
+
+
+def flow_for_wake_matrix(model: OpenWaterModel, body, w, advance_ratio,
+                         conditions: OpenWaterConditions, *, kutta, tolerance, max_iterations):
+    """The flow (potential, wake jumps, velocity, pressure) for a given wake matrix ``w``. The
+    wake enters the solve only through W (docs/bem.md, one factorisation for all J), so W is
+    the whole dependence of the flow on the sheet's shape: ``body`` (``bem_body``) gives the
+    blade and hub patches, whose panels carry the inflow and the pressures (so it must be
+    built from the same mesh as ``model`` where the geometry is differentiated); its wake
+    nodes are not read."""
     panels = solver.body_panels(body)
     prop = model.propeller
     n, d = conditions.shaft_speed_rps, prop.diameter_m
     va = advance_ratio * n * d
     inflow = inflow_velocity(panels.centroids, va, n, model.mesh.rotation)
-    flow = solver.solve_flow(body, model.matrices, model.factors, inflow, w,
+    return solver.solve_flow(body, model.matrices, model.factors, inflow, w,
                              density=conditions.density_kg_m3, kutta=kutta,
                              tolerance=tolerance, max_iterations=max_iterations)
-    forces = point_forces(model, flow, panels, advance_ratio, conditions, friction=friction)
+
+
+def solve_with_wake(model: OpenWaterModel, wake_nodes, near_wake, advance_ratio,
+                     conditions: OpenWaterConditions, *, kutta, tolerance, max_iterations,
+                     friction):
+    body = bem_body(model.mesh, wake_nodes)
+    w = wake_matrix(model, wake_nodes, near_wake)
+    flow = flow_for_wake_matrix(model, body, w, advance_ratio, conditions, kutta=kutta,
+                                tolerance=tolerance, max_iterations=max_iterations)
+    forces = point_forces(model, flow, solver.body_panels(body), advance_ratio, conditions,
+                          friction=friction)
     return flow, forces
 
 
@@ -407,7 +429,7 @@ def wake_list_covers(listed_nodes, wake_nodes, *, far_factor=influence.FAR_FACTO
 
 def _wake_near(model, wake_nodes):
     """Wake pair list padded to a size kept per mesh shape (one compiled program per mesh)."""
-    body = _body(model.mesh, wake_nodes)
+    body = bem_body(model.mesh, wake_nodes)
     key = (wake_nodes.shape, model.mesh.blade_nodes.shape, model.mesh.hub_nodes.shape)
     size = _WAKE_LIST_SIZES.get(key)
     try:

@@ -17,8 +17,11 @@ What is differentiated, and how:
 * the pressure Kutta condition: Newton to 1e-12, differentiated by the implicit function
   theorem (``jax.lax.custom_root``);
 * the wake alignment (``settings.wake_pitch == "aligned"``): the fixed point p = G(p, x) of
-  the wake pitch is found by iteration (to ``alignment_tolerance``) and differentiated by
-  ``jax.lax.custom_root`` with the exact Jacobian of p - G(p, x) in p (2 (MC + 1) unknowns);
+  the wake pitch (2 (MC + 1) unknowns) is found by Anderson iteration to 1e-12 and
+  differentiated implicitly at the converged point: in reverse mode by a custom VJP (one
+  dense solve with the exact Jacobian G_p, which ``pitch_jacobian`` gets from six coloured
+  JVPs of the wake matrix, then one reverse pass of G); in forward mode by
+  ``jax.lax.custom_root``;
 * the cavitation indicator: the KS soft minimum of Cp per section (a plain min is not
   differentiable).
 """
@@ -32,54 +35,74 @@ import jax.numpy as jnp
 import numpy as np
 
 from diffprop._pytree import pytree_dataclass, static_field
-from diffprop.bem import influence
+from diffprop.bem import influence, solver
 from diffprop.bem import openwater as ow
 from diffprop.bem.anderson import anderson_start, anderson_step
 from diffprop.bem.cavitation import smooth_minimum
 from diffprop.design.parameterisation import DesignSpace, design_vector, to_propeller
 
 
-def _fixed_point_pitch(model, near_wake, advance_ratio, conditions, settings, initial):
-    """Aligned wake pitch as a differentiable fixed point (custom_root)."""
-    kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
-              max_iterations=settings.kutta_max_iterations, friction=settings.friction)
+def _solve_options(settings):
+    return dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
+                max_iterations=settings.kutta_max_iterations, friction=settings.friction)
 
-    def update(p):
-        # custom_root differentiates its residual in forward mode (implicit JVP rule), which
-        # cannot pass the kernels' custom VJPs: trace this part with the plain kernels
-        with influence.forward_mode_kernels():
-            return _update(p)
 
-    def _update(p):
-        flow, _ = ow.solve_with_wake(model, ow.wake_nodes_for(model, p), near_wake,
-                                      advance_ratio, conditions, **kw)
-        return ow.aligned_wake_pitch(model, flow, advance_ratio, conditions.shaft_speed_rps,
-                                     settings.wake_pitch_floor)
+#: the wake alignment's fixed point is iterated to this relative change of the pitch, so that
+#: the implicit derivative is that of the converged point (issue 5: about 1e-12)
+ALIGNMENT_TOLERANCE = 1e-12
 
-    def residual(p):
-        return p - update(p)
 
-    tol = 1e-12
+def pitch_update(model, near_wake, advance_ratio, conditions, settings, p):
+    """G(p): the aligned wake pitch (2, MC+1) of the flow solved with the sheet of pitch p
+    (the map whose fixed point the wake alignment finds)."""
+    flow, _ = ow.solve_with_wake(model, ow.wake_nodes_for(model, p), near_wake, advance_ratio,
+                                 conditions, **_solve_options(settings))
+    return ow.aligned_wake_pitch(model, flow, advance_ratio, conditions.shaft_speed_rps,
+                                 settings.wake_pitch_floor)
 
+
+def _iterate_fixed_point(update, p0, settings):
+    """p = G(p) by Anderson acceleration (diffprop.bem.anderson, as in the concrete driver) to
+    ALIGNMENT_TOLERANCE; only the converged point matters (it is differentiated implicitly).
+    Returns (p, iterations, last relative change)."""
     relax, memory = settings.alignment_relaxation, settings.alignment_memory
 
+    def cond(state):
+        _, k, change, _ = state
+        return (k < 60) & (change > ALIGNMENT_TOLERANCE)
+
+    def body(state):
+        p, k, _, mixing = state
+        g = update(p)
+        change = jnp.max(jnp.abs(g - p)) / jnp.max(jnp.abs(p))
+        p_next, mixing = anderson_step(mixing, p, g, relax, memory=memory)
+        return p_next, k + 1, change, mixing
+
+    init = (p0, jnp.asarray(0), jnp.asarray(1.0), anderson_start(p0.size, memory))
+    p, k, change, _ = jax.lax.while_loop(cond, body, init)
+    return p, k.astype(float), change
+
+
+def _fixed_point_pitch(model, near_wake, advance_ratio, conditions, settings, initial):
+    """Aligned wake pitch p = G(p; x) as a differentiable fixed point, and the wake matrix
+    there: (p, W(p), converged, change).
+
+    Reverse mode (the default kernels): a custom VJP, ``_adjoint_fixed_point``. Forward mode
+    (under ``influence.forward_mode_kernels``, ``f(x, forward_mode=True)``):
+    ``jax.lax.custom_root``, whose implicit JVP builds the dense Jacobian of p - G(p) from
+    2 (MC + 1) linearised evaluations (the plain kernels, since the rule is a JVP).
+    """
+    if influence.custom_vjp_kernels_active():
+        p, w, _, change = _adjoint_fixed_point(settings)(model, near_wake, advance_ratio,
+                                                         conditions, initial)
+        return p, w, change <= 1e-10, change
+
+    def update(p):
+        return pitch_update(model, near_wake, advance_ratio, conditions, settings, p)
+
     def solve(_, p0):
-        # Anderson acceleration (diffprop.bem.anderson, as in the concrete driver); only the
-        # converged point matters (custom_root differentiates it implicitly)
-        def cond(state):
-            _, k, change, _ = state
-            return (k < 60) & (change > tol)
-
-        def body(state):
-            p, k, _, mixing = state
-            g = update(p)
-            change = jnp.max(jnp.abs(g - p)) / jnp.max(jnp.abs(p))
-            p_next, mixing = anderson_step(mixing, p, g, relax, memory=memory)
-            return p_next, k + 1, change, mixing
-
-        init = (p0, jnp.asarray(0), jnp.asarray(1.0), anderson_start(p0.size, memory))
-        p, k, change, _ = jax.lax.while_loop(cond, body, init)
-        return p, (k.astype(float), change)
+        p, k, change = _iterate_fixed_point(update, p0, settings)
+        return p, (k, change)
 
     def tangent_solve(g, y):
         shape = y.shape
@@ -87,8 +110,106 @@ def _fixed_point_pitch(model, near_wake, advance_ratio, conditions, settings, in
         jac = jax.vmap(lambda z: g(z).ravel())(basis).T
         return jnp.linalg.solve(jac, y.ravel()).reshape(shape)
 
-    p, (k, change) = jax.lax.custom_root(residual, initial, solve, tangent_solve, has_aux=True)
-    return p, change <= 1e-10, change
+    p, (k, change) = jax.lax.custom_root(lambda p: p - update(p), initial, solve,
+                                         tangent_solve, has_aux=True)
+    w = ow.wake_matrix(model, ow.wake_nodes_for(model, p), near_wake)
+    return p, w, change <= 1e-10, change
+
+
+def _flow_pitch(model, body, w, advance_ratio, conditions, settings):
+    """Pi(Phi(W)): the aligned pitch of the flow solved with the wake matrix w."""
+    opts = _solve_options(settings)
+    opts.pop("friction")
+    flow = ow.flow_for_wake_matrix(model, body, w, advance_ratio, conditions, **opts)
+    return ow.aligned_wake_pitch(model, flow, advance_ratio, conditions.shaft_speed_rps,
+                                 settings.wake_pitch_floor)
+
+
+def _pitch_jacobian_parts(model, near_wake, advance_ratio, conditions, settings, p):
+    """(W(p), dW/dp (2, MC+1, N, MC), dG/dp (n, n)); see ``pitch_jacobian``."""
+    halves, rows = p.shape
+    strips = rows - 1
+    k = jnp.arange(rows)
+    colours = [(h, c) for h in range(halves) for c in range(3)]
+    directions = jnp.stack([jnp.zeros_like(p).at[h].set((k % 3 == c).astype(p.dtype))
+                            for h, c in colours])
+    with influence.forward_mode_kernels():
+        def w_of(q):
+            return ow.wake_matrix(model, ow.wake_nodes_for(model, q), near_wake)
+
+        w0, dw_colour = jax.vmap(lambda d: jax.jvp(w_of, (p,), (d,)),
+                                 out_axes=(None, 0))(directions)
+    # parameter (h, k) owns the columns k - 1 and k of its colour's dW
+    owns = ((jnp.arange(strips)[None, :] == k[:, None] - 1)
+            | (jnp.arange(strips)[None, :] == k[:, None])).astype(p.dtype)      # (rows, MC)
+    colour_of = jnp.arange(halves)[:, None] * 3 + k[None, :] % 3                 # (2, rows)
+    dw = dw_colour[colour_of] * owns[None, :, None, :]                  # (2, rows, N, MC)
+    body = ow.bem_body(model.mesh, ow.wake_nodes_for(model, p))
+    columns = jax.vmap(lambda d: jax.jvp(
+        lambda w: _flow_pitch(model, body, w, advance_ratio, conditions, settings),
+        (w0,), (d,))[1])(dw.reshape((-1,) + w0.shape))                  # (n, 2, rows)
+    return w0, dw, columns.reshape(p.size, p.size).T
+
+
+def pitch_jacobian(model, near_wake, advance_ratio, conditions, settings, p):
+    """dG/dp (n, n), n = 2 (MC + 1), of the wake-alignment map at the pitch p (2, MC+1).
+
+    G(p) = Pi(Phi(W(p))): the sheet of pitch p gives the wake matrix W (N, MC), the flow
+    solved with W gives the jumps, and they give the new pitch (``ow.aligned_wake_pitch``).
+    Only W needs the influence kernels, and W's column l depends on the pitches of node rows
+    l and l + 1 alone (strip l's panels; ``ow.wake_matrix``). So the pitches of rows k, k + 3,
+    k + 6, ... (one half, near or ultimate) touch disjoint columns: a JVP along their sum
+    gives each one's dW/dp_k in its own columns k - 1, k. Six JVPs of W (two halves x three
+    colours, batched, the plain kernels) give all of dW/dp, instead of the n = 50 linearised
+    evaluations of the dense Jacobian; the n directions are then pushed through Phi and Pi
+    (solves with the factored body matrix; no kernels). Curtis, Powell & Reid (1974, IMA J.
+    Appl. Math. 13) for the colouring of a banded Jacobian.
+    """
+    return _pitch_jacobian_parts(model, near_wake, advance_ratio, conditions, settings, p)[2]
+
+
+def _adjoint_fixed_point(settings):
+    """The fixed point p* = G(p*; theta) and W* = W(p*; theta) (theta: the model, J, the
+    conditions) with a custom VJP by the implicit function theorem. With
+    dp* = (I - G_p)^-1 G_theta dtheta and dW* = W_p dp* + W_theta dtheta, the cotangents
+    (p_bar, W_bar) give
+        (I - G_p)^T lambda = p_bar + W_p^T W_bar,
+        theta_bar = W_theta^T W_bar + G_theta^T lambda,
+    one small dense solve with the exact Jacobian G_p (``pitch_jacobian``, which also gives
+    W_p) and ONE reverse pass of theta -> (W(p*), Pi(Phi(W(p*)))) through the kernels'
+    hand-written VJPs: the final flow's W cotangent and the fixed point's share the wake
+    assembly's reverse pass. The iteration's own steps are never differentiated."""
+
+    @jax.custom_vjp
+    def fixed_point(model, near_wake, advance_ratio, conditions, initial):
+        p, k, change = _iterate_fixed_point(
+            partial(pitch_update, model, near_wake, advance_ratio, conditions, settings),
+            initial, settings)
+        w = ow.wake_matrix(model, ow.wake_nodes_for(model, p), near_wake)
+        return p, w, k, change
+
+    def fwd(model, near_wake, advance_ratio, conditions, initial):
+        out = fixed_point(model, near_wake, advance_ratio, conditions, initial)
+        return out, (model, near_wake, advance_ratio, conditions, out[0])
+
+    def bwd(residuals, cotangents):
+        model, near_wake, advance_ratio, conditions, p = residuals
+        p_bar, w_bar = cotangents[0], cotangents[1]
+        _, dw, jac = _pitch_jacobian_parts(model, near_wake, advance_ratio, conditions,
+                                           settings, p)
+        rhs = p_bar + jnp.einsum("hkil,il->hk", dw, w_bar)
+        lam = jnp.linalg.solve(jnp.eye(p.size) - jac.T, rhs.ravel()).reshape(p.shape)
+        def outputs(m, nw, j, c):
+            # the body from m: its patches give the panels, which move with theta
+            wake_nodes = ow.wake_nodes_for(m, p)
+            w = ow.wake_matrix(m, wake_nodes, nw)
+            return w, _flow_pitch(m, ow.bem_body(m.mesh, wake_nodes), w, j, c, settings)
+
+        _, vjp = jax.vjp(outputs, model, near_wake, advance_ratio, conditions)
+        return (*vjp((w_bar, lam)), jnp.zeros_like(p))
+
+    fixed_point.defvjp(fwd, bwd)
+    return fixed_point
 
 
 @pytree_dataclass
@@ -188,19 +309,22 @@ def _evaluate(space, x, near_body, near_wake, pitch_ref, j, conditions, *, setti
 
 
 def _evaluate_body(space, x, near_body, near_wake, pitch_ref, j, conditions, settings, options):
-    kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
-              max_iterations=settings.kutta_max_iterations, friction=settings.friction)
+    kw = _solve_options(settings)
     prop = to_propeller(space, x)
     model = ow.build_model(prop, options, near_body)
     if settings.wake_pitch == "aligned":
-        pitch, wake_ok, wake_change = _fixed_point_pitch(model, near_wake, j, conditions,
-                                                         settings, pitch_ref)
+        pitch, w, wake_ok, wake_change = _fixed_point_pitch(model, near_wake, j, conditions,
+                                                            settings, pitch_ref)
     else:
         pitch = ow.undisturbed_wake_pitch(model, j, settings.wake_pitch_floor)
+        w = ow.wake_matrix(model, ow.wake_nodes_for(model, pitch), near_wake)
         wake_ok = jnp.asarray(True)
         wake_change = jnp.asarray(0.0)
-    flow, forces = ow.solve_with_wake(model, ow.wake_nodes_for(model, pitch), near_wake,
-                                       j, conditions, **kw)
+    body = ow.bem_body(model.mesh, ow.wake_nodes_for(model, pitch))
+    friction = kw.pop("friction")
+    flow = ow.flow_for_wake_matrix(model, body, w, j, conditions, **kw)
+    forces = ow.point_forces(model, flow, solver.body_panels(body), j, conditions,
+                             friction=friction)
     mesh = model.mesh
     nc, mc = mesh.chordwise_panels, mesh.radial_panels
     d, n = prop.diameter_m, conditions.shaft_speed_rps
