@@ -42,9 +42,10 @@ from diffprop.bem.cavitation import smooth_minimum
 from diffprop.design.parameterisation import DesignSpace, design_vector, to_propeller
 
 
-def _solve_options(settings):
+def _flow_options(settings):
+    """The flow solve's options (the Kutta form and its Newton iteration) from the settings."""
     return dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
-                max_iterations=settings.kutta_max_iterations, friction=settings.friction)
+                max_iterations=settings.kutta_max_iterations)
 
 
 #: the wake alignment's fixed point is iterated to this relative change of the pitch, so that
@@ -52,13 +53,28 @@ def _solve_options(settings):
 ALIGNMENT_TOLERANCE = 1e-12
 
 
+def _flow_pitch(model, body, w, advance_ratio, conditions, settings):
+    """Pi(Phi(W)): the aligned pitch of the flow solved with the wake matrix w."""
+    flow = ow.flow_for_wake_matrix(model, body, w, advance_ratio, conditions,
+                                   **_flow_options(settings))
+    return ow.aligned_wake_pitch(model, flow, advance_ratio, conditions.shaft_speed_rps,
+                                 settings.wake_pitch_floor)
+
+
+def _wake_and_pitch(model, near_wake, advance_ratio, conditions, settings, p):
+    """(W(p), G(p)): the wake matrix of the sheet of pitch p and the aligned pitch of the
+    flow solved with it. The body is built from ``model``, so under differentiation its
+    panels move with the design."""
+    wake_nodes = ow.wake_nodes_for(model, p)
+    w = ow.wake_matrix(model, wake_nodes, near_wake)
+    return w, _flow_pitch(model, ow.bem_body(model.mesh, wake_nodes), w, advance_ratio,
+                          conditions, settings)
+
+
 def pitch_update(model, near_wake, advance_ratio, conditions, settings, p):
     """G(p): the aligned wake pitch (2, MC+1) of the flow solved with the sheet of pitch p
     (the map whose fixed point the wake alignment finds)."""
-    flow, _ = ow.solve_with_wake(model, ow.wake_nodes_for(model, p), near_wake, advance_ratio,
-                                 conditions, **_solve_options(settings))
-    return ow.aligned_wake_pitch(model, flow, advance_ratio, conditions.shaft_speed_rps,
-                                 settings.wake_pitch_floor)
+    return _wake_and_pitch(model, near_wake, advance_ratio, conditions, settings, p)[1]
 
 
 def _iterate_fixed_point(update, p0, settings):
@@ -116,17 +132,8 @@ def _fixed_point_pitch(model, near_wake, advance_ratio, conditions, settings, in
     return p, w, change <= 1e-10, change
 
 
-def _flow_pitch(model, body, w, advance_ratio, conditions, settings):
-    """Pi(Phi(W)): the aligned pitch of the flow solved with the wake matrix w."""
-    opts = _solve_options(settings)
-    opts.pop("friction")
-    flow = ow.flow_for_wake_matrix(model, body, w, advance_ratio, conditions, **opts)
-    return ow.aligned_wake_pitch(model, flow, advance_ratio, conditions.shaft_speed_rps,
-                                 settings.wake_pitch_floor)
-
-
 def _pitch_jacobian_parts(model, near_wake, advance_ratio, conditions, settings, p):
-    """(W(p), dW/dp (2, MC+1, N, MC), dG/dp (n, n)); see ``pitch_jacobian``."""
+    """(dW/dp (2, MC+1, N, MC), dG/dp (n, n)); see ``pitch_jacobian``."""
     halves, rows = p.shape
     strips = rows - 1
     k = jnp.arange(rows)
@@ -148,7 +155,7 @@ def _pitch_jacobian_parts(model, near_wake, advance_ratio, conditions, settings,
     columns = jax.vmap(lambda d: jax.jvp(
         lambda w: _flow_pitch(model, body, w, advance_ratio, conditions, settings),
         (w0,), (d,))[1])(dw.reshape((-1,) + w0.shape))                  # (n, 2, rows)
-    return w0, dw, columns.reshape(p.size, p.size).T
+    return dw, columns.reshape(p.size, p.size).T
 
 
 def pitch_jacobian(model, near_wake, advance_ratio, conditions, settings, p):
@@ -165,7 +172,7 @@ def pitch_jacobian(model, near_wake, advance_ratio, conditions, settings, p):
     (solves with the factored body matrix; no kernels). Curtis, Powell & Reid (1974, IMA J.
     Appl. Math. 13) for the colouring of a banded Jacobian.
     """
-    return _pitch_jacobian_parts(model, near_wake, advance_ratio, conditions, settings, p)[2]
+    return _pitch_jacobian_parts(model, near_wake, advance_ratio, conditions, settings, p)[1]
 
 
 def _adjoint_fixed_point(settings):
@@ -195,17 +202,12 @@ def _adjoint_fixed_point(settings):
     def bwd(residuals, cotangents):
         model, near_wake, advance_ratio, conditions, p = residuals
         p_bar, w_bar = cotangents[0], cotangents[1]
-        _, dw, jac = _pitch_jacobian_parts(model, near_wake, advance_ratio, conditions,
-                                           settings, p)
+        dw, jac = _pitch_jacobian_parts(model, near_wake, advance_ratio, conditions,
+                                        settings, p)
         rhs = p_bar + jnp.einsum("hkil,il->hk", dw, w_bar)
         lam = jnp.linalg.solve(jnp.eye(p.size) - jac.T, rhs.ravel()).reshape(p.shape)
-        def outputs(m, nw, j, c):
-            # the body from m: its patches give the panels, which move with theta
-            wake_nodes = ow.wake_nodes_for(m, p)
-            w = ow.wake_matrix(m, wake_nodes, nw)
-            return w, _flow_pitch(m, ow.bem_body(m.mesh, wake_nodes), w, j, c, settings)
-
-        _, vjp = jax.vjp(outputs, model, near_wake, advance_ratio, conditions)
+        _, vjp = jax.vjp(lambda m, nw, j, c: _wake_and_pitch(m, nw, j, c, settings, p),
+                         model, near_wake, advance_ratio, conditions)
         return (*vjp((w_bar, lam)), jnp.zeros_like(p))
 
     fixed_point.defvjp(fwd, bwd)
@@ -309,7 +311,6 @@ def _evaluate(space, x, near_body, near_wake, pitch_ref, j, conditions, *, setti
 
 
 def _evaluate_body(space, x, near_body, near_wake, pitch_ref, j, conditions, settings, options):
-    kw = _solve_options(settings)
     prop = to_propeller(space, x)
     model = ow.build_model(prop, options, near_body)
     if settings.wake_pitch == "aligned":
@@ -320,11 +321,11 @@ def _evaluate_body(space, x, near_body, near_wake, pitch_ref, j, conditions, set
         w = ow.wake_matrix(model, ow.wake_nodes_for(model, pitch), near_wake)
         wake_ok = jnp.asarray(True)
         wake_change = jnp.asarray(0.0)
+    # the body's wake nodes are not read by the flow (W carries the wake); its patches are
     body = ow.bem_body(model.mesh, ow.wake_nodes_for(model, pitch))
-    friction = kw.pop("friction")
-    flow = ow.flow_for_wake_matrix(model, body, w, j, conditions, **kw)
+    flow = ow.flow_for_wake_matrix(model, body, w, j, conditions, **_flow_options(settings))
     forces = ow.point_forces(model, flow, solver.body_panels(body), j, conditions,
-                             friction=friction)
+                             friction=settings.friction)
     mesh = model.mesh
     nc, mc = mesh.chordwise_panels, mesh.radial_panels
     d, n = prop.diameter_m, conditions.shaft_speed_rps
