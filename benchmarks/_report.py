@@ -4,11 +4,15 @@ stdout and optional JSON)."""
 import json
 import resource
 import time
+import warnings
 from typing import Any, NamedTuple
 
 import jax
 
+from diffprop.io.case import load_case
+from diffprop.io.openwater_case import load_openwater_case
 from diffprop.io.output import atomic_write_text
+from diffprop.io.propeller import load_propeller
 
 
 class Timing(NamedTuple):
@@ -69,3 +73,12 @@ def report(out: dict, json_path: str | None) -> None:
         print(f"{k:{width}s} {v:.4g}" if isinstance(v, float) else f"{k:{width}s} {v}")
     if json_path:   # atomically: an interrupted run leaves the previous results whole
         atomic_write_text(json_path, json.dumps(out, indent=2))
+
+
+def load_openwater(name: str):
+    """The case ``name`` (built-in or a path), its propeller and its open-water settings,
+    with the loaders' warnings (e.g. about the table's tip) silenced."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        case = load_case(name)
+        return case, load_propeller(case), load_openwater_case(case)

@@ -34,19 +34,16 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import warnings
 
 import numpy as np
+from _report import load_openwater
 
 import diffprop  # noqa: F401  (float64)
 from diffprop.bem import openwater as ow
 from diffprop.bem import solver
 from diffprop.bem.kinematics import blade_rotations, inflow_velocity
-from diffprop.io.case import load_case
 from diffprop.io.mesh_case import mesh_options
-from diffprop.io.openwater_case import load_openwater_case
 from diffprop.io.output import atomic_write_text
-from diffprop.io.propeller import load_propeller
 
 
 def segment_velocity(points, starts, ends, strengths, core=1e-9):
@@ -158,12 +155,9 @@ def main(argv=None):
     ap.add_argument("--wake", default=None, choices=("aligned", "undisturbed"))
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        case = load_case(args.case)
-        prop, owc = load_propeller(case), load_openwater_case(case)
-        panels = tuple(int(v) for v in args.panels.split(",")) if args.panels else None
-        options = ow.resolve_options(prop, mesh_options(case, panels=panels))
+    case, prop, owc = load_openwater(args.case)
+    panels = tuple(int(v) for v in args.panels.split(",")) if args.panels else None
+    options = ow.resolve_options(prop, mesh_options(case, panels=panels))
     settings = dataclasses.replace(owc.settings, wake_pitch=args.wake or owc.settings.wake_pitch)
     model = ow.prepare(prop, options)
     rows = []

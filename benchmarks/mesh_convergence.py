@@ -18,17 +18,14 @@ import argparse
 import dataclasses
 import json
 import time
-import warnings
 
 import numpy as np
+from _report import load_openwater
 
 import diffprop  # noqa: F401  (float64)
 from diffprop.bem import openwater as ow
 from diffprop.bem.solver import KUTTA_CONDITIONS
 from diffprop.geometry.mesh import MeshOptions
-from diffprop.io.case import load_case
-from diffprop.io.openwater_case import load_openwater_case
-from diffprop.io.propeller import load_propeller
 
 
 def main(argv=None):
@@ -54,10 +51,7 @@ def main(argv=None):
                     help="span fraction of the elliptic tip closure (MeshOptions)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        case = load_case(args.case)
-        prop, owc = load_propeller(case), load_openwater_case(case)
+    _, prop, owc = load_openwater(args.case)
     settings = dataclasses.replace(owc.settings, kutta=args.kutta or owc.settings.kutta,
                                    wake_pitch=args.wake or owc.settings.wake_pitch)
     rows = []
