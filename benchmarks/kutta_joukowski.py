@@ -2,7 +2,7 @@
 pressure-integration error?").
 
     python benchmarks/kutta_joukowski.py [--case dtmb4119] [--panels 20,24] [--J 0.5,0.833]
-        [--lifting-line 0.25,0.5] [--wake aligned] [--json FILE]
+        [--lifting-line 0.25,0.5] [--wake aligned] [--kutta pressure] [--json FILE]
 
 The panel solver gives thrust and torque by pressure integration (paper eq. 8). This script
 recomputes them from the same solution by Kutta-Joukowski on a lifting line, so that a
@@ -24,7 +24,10 @@ spurious pressure drag (an under-resolved leading-edge suction, say) would show 
   solver's pressure forces (diffprop.bem.forces).
 
 Printed per J: the inviscid KT, 10 KQ, eta of both, and per strip the ratio of the pressure
-force to the Kutta-Joukowski one, the induced velocities and the force's angle from the shaft
+force to the Kutta-Joukowski one, the potential jump between the trailing-edge panels
+(phi_back - phi_face, the section's circulation as the surface velocities see it) over the
+wake's jump Gamma (the pressure Kutta makes them differ; the linear Kutta makes them equal),
+the induced velocities and the force's angle from the shaft
 axis, atan((Q/r)/T), which for a force normal to the local flow is the hydrodynamic pitch
 angle. Writes JSON with ``--json`` (atomically).
 """
@@ -124,6 +127,8 @@ def compare(model, point, conditions, chord_fraction):
     f_kj = rho * gamma[:, None] * np.cross(v_in + induced, line[1:] - line[:-1])
     t_kj = -f_kj[:, 0]
     q_kj = rot * np.cross(centres, f_kj)[:, 0]
+    potential = np.asarray(point.flow.potential)[:nbl].reshape(nc2, mc)
+    section_jump = (potential[-1] - potential[0]) / np.asarray(point.flow.wake_jump)
     radius = np.linalg.norm(centres[:, 1:], axis=1)
     e_theta = np.stack([np.zeros(mc), -centres[:, 2], centres[:, 1]], 1) / radius[:, None]
     kt = lambda t: z * t / (rho * n**2 * d**4)          # noqa: E731
@@ -137,6 +142,7 @@ def compare(model, point, conditions, chord_fraction):
         "eta_KJ": float(eta(t_kj.sum(), q_kj.sum())),
         "r_R": (radius / (0.5 * d)).tolist(),
         "T_ratio": (t_p / t_kj).tolist(), "Q_ratio": (q_p / q_kj).tolist(),
+        "section_jump_over_wake_jump": section_jump.tolist(),
         "ua_over_VA": (induced[:, 0] / va).tolist(),
         "ut_over_omega_r": (-rot * np.sum(induced * e_theta, 1)
                             / (2 * np.pi * n * radius)).tolist(),
@@ -153,12 +159,14 @@ def main(argv=None):
     ap.add_argument("--lifting-line", default="0.25,0.5",
                     help="chord fractions of the bound vortex, from the leading edge")
     ap.add_argument("--wake", default=None, choices=("aligned", "undisturbed"))
+    ap.add_argument("--kutta", default=None, choices=solver.KUTTA_CONDITIONS)
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     case, prop, owc = load_openwater(args.case)
     panels = tuple(int(v) for v in args.panels.split(",")) if args.panels else None
     options = ow.resolve_options(prop, mesh_options(case, panels=panels))
-    settings = dataclasses.replace(owc.settings, wake_pitch=args.wake or owc.settings.wake_pitch)
+    settings = dataclasses.replace(owc.settings, wake_pitch=args.wake or owc.settings.wake_pitch,
+                                   kutta=args.kutta or owc.settings.kutta)
     model = ow.prepare(prop, options)
     rows = []
     for j in (float(v) for v in args.J.split(",")):
@@ -173,9 +181,11 @@ def main(argv=None):
                   f"{row['KT_pressure']:.4f} / {row['10KQ_pressure']:.4f} / "
                   f"{row['eta_pressure']:.3f}   Kutta-Joukowski {row['KT_KJ']:.4f} / "
                   f"{row['10KQ_KJ']:.4f} / {row['eta_KJ']:.3f}")
-            print("   r/R   T_p/T_KJ  Q_p/Q_KJ  ua/VA  ut/(omega r)  angle KJ  pressure (deg)")
+            print("   r/R   T_p/T_KJ  Q_p/Q_KJ  jump_TE/Gamma  ua/VA  ut/(omega r)  angle KJ  "
+                  "pressure (deg)")
             for i in range(0, len(row["r_R"]), 3):
                 print(f"  {row['r_R'][i]:.3f}  {row['T_ratio'][i]:8.3f}  {row['Q_ratio'][i]:8.3f}"
+                      f"  {row['section_jump_over_wake_jump'][i]:13.4f}"
                       f"  {row['ua_over_VA'][i]:6.3f}  {row['ut_over_omega_r'][i]:10.4f}"
                       f"  {row['angle_KJ_deg'][i]:8.2f}  {row['angle_pressure_deg'][i]:8.2f}")
     if args.json:
