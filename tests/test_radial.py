@@ -147,7 +147,7 @@ def test_hsp5_hub_gap_fill():
                                  zero_tip_chord=False)
     assert float(t.c_D[0]) == pytest.approx(0.2891, abs=1e-4)
     assert float(t.t_D[0]) == pytest.approx(0.0450, abs=1e-4)
-    assert float(t.P_D[0]) == pytest.approx(0.5106, abs=1e-4)
+    assert float(t.P_D[0]) == pytest.approx(0.5112, abs=1e-4)
     assert float(t.skew_deg[0]) == pytest.approx(-1.711, abs=1e-3)
     rq = jnp.linspace(0.15, 1.0, 1701)
     full = radial.interpolate_table(prop.table, rq, hub_radius_ratio=0.15, zero_tip_chord=False)
@@ -166,3 +166,30 @@ def test_has_zero_tip_chord_needs_concrete_table():
     prop = load_propeller("dtmb4119")
     with pytest.raises(TypeError):
         jax.jit(lambda tab: radial.has_zero_tip_chord(tab))(prop.table)
+
+
+@pytest.mark.parametrize("name, flat", [("P_D", 1.0), ("f_c", 0.0), ("skew_deg", 0.0)])
+def test_flat_pitch_camber_skew_columns_are_differentiable(name, flat):
+    """A constant-pitch (B-series-like), uncambered or unskewed column: the interpolant is
+    linear in the tabulated values (not-a-knot spline), so its Jacobian w.r.t. the column
+    equals a central difference along a random direction to rounding (bound 1e-9 of the
+    largest change). Under pchip the harmonic-mean slopes froze at 0 on a flat column, and this
+    test failed for the pitch and camber columns (pchip is only positively homogeneous there)."""
+    prop = load_propeller("dtmb4119")
+    table = replace(prop.table, **{name: jnp.full_like(prop.table.r_R, flat)})
+    rq = jnp.linspace(0.2, 1.0, 41)
+
+    def column(values):
+        t = replace(table, **{name: values})
+        return radial.interpolate_fields(t, rq, (name,), zero_tip_chord=True)[name]
+
+    y0 = getattr(table, name)
+    v = jnp.asarray(np.random.default_rng(4).normal(size=y0.shape)) * 0.01
+    _, jv = jax.jvp(column, (y0,), (v,))
+    h = 1e-3
+    fd = (column(y0 + h * v) - column(y0 - h * v)) / (2 * h)
+    scale = float(jnp.max(jnp.abs(fd)))
+    assert scale > 1e-4
+    np.testing.assert_allclose(np.asarray(jv), np.asarray(fd), rtol=0, atol=1e-9 * scale)
+    g = jax.grad(lambda y: jnp.sum(column(y) * rq))(y0)          # reverse mode, the same map
+    np.testing.assert_allclose(float(jnp.dot(g, v)), float(jnp.sum(jv * rq)), rtol=1e-12)

@@ -294,8 +294,8 @@ def offsets_at(space: DesignSpace, x, r_R) -> dict:
     """{family: s(r)} at arbitrary **concrete** radii ``r_R`` (r/R in [hub, 1]); linear in x.
 
     The smooth B-spline offset itself, not its radial interpolation through the table
-    stations (pchip for chord, pitch, camber; a linear spline for skew and rake, see
-    docs/design.md).
+    stations (pchip for chord and thickness; a linear-in-data spline for pitch, camber, skew
+    and rake, see docs/design.md).
     """
     r = np.asarray(r_R, dtype=float)
     lo = space.knots[0][0] if space.knots else 0.0

@@ -1,9 +1,9 @@
-"""Radial interpolation of the blade table: pchip for the positive distributions and camber, a
-linear-in-the-data cubic spline for the signed skew and rake.
+"""Radial interpolation of the blade table: pchip for chord and thickness, a linear-in-the-data
+cubic spline for pitch, camber, skew and rake.
 
-**pchip** (chord, thickness, pitch, camber ratio f/c). The C1 monotone piecewise cubic Hermite
-of Fritsch & Carlson (1980) with the slope rule of Fritsch & Butland (1984) -- the "pchip" of
-Moler (2004), *Numerical Computing with MATLAB*, ch. 3, and of
+**pchip** (chord, thickness; pitch and camber until 2026-12-17). The C1 monotone piecewise
+cubic Hermite of Fritsch & Carlson (1980) with the slope rule of Fritsch & Butland (1984) --
+the "pchip" of Moler (2004), *Numerical Computing with MATLAB*, ch. 3, and of
 ``scipy.interpolate.PchipInterpolator`` (the tests compare with it):
 
 * interior slope at station k: weighted harmonic mean of the neighbouring secants
@@ -13,7 +13,7 @@ Moler (2004), *Numerical Computing with MATLAB*, ch. 3, and of
   secant's, and limited to 3 times the first secant where the data turn (Moler's ``pchipend``).
 
 Data that are monotone on an interval give a monotone cubic there; local extrema lie only at
-stations, so positive data (chord, thickness, pitch) give a positive interpolant.
+stations, so positive data (chord, thickness) give a positive interpolant.
 
 Gradients with respect to the tabulated values are finite everywhere: the harmonic mean is
 written as ``(w1 + w2) delta_{k-1} delta_k / (w1 delta_k + w2 delta_{k-1})`` and evaluated with
@@ -22,7 +22,8 @@ so zero or sign-changing secants yield slope 0 with gradient 0, never NaN. pchip
 not *linear* in the data: at a flat column (all secants 0) it is only positively homogeneous,
 and AD returns the frozen-slope branch (5e-2 off a central difference, docs/design.md).
 
-**Not-a-knot cubic spline** (skew, rake: :func:`spline_slopes`, :func:`spline_interpolate`).
+**Not-a-knot cubic spline** (pitch, camber, skew, rake: :func:`spline_slopes`,
+:func:`spline_interpolate`).
 The C2 interpolating cubic spline with the not-a-knot end conditions (de Boor, *A Practical
 Guide to Splines*, ch. IV; ``scipy.interpolate.CubicSpline(bc_type="not-a-knot")``, the tests
 compare with it). Its station slopes ``s`` solve the (n x n) tridiagonal system
@@ -35,10 +36,12 @@ compare with it). Its station slopes ``s`` solve the (n x n) tridiagonal system
 
 and the curve is the cubic Hermite with values y and slopes s. The matrix depends on the radii
 only, so the interpolant is linear in the tabulated values: derivatives with respect to them
-are exact and smooth everywhere, also at DTMB 4119's identically zero skew and rake. It is not
-shape-preserving (it may overshoot between stations), which is harmless for signed
-distributions. Skew and rake are typically smooth near-polynomial curves, which not-a-knot
-reproduces exactly up to cubics.
+are exact and smooth everywhere, also at DTMB 4119's identically zero skew and rake, at a
+constant pitch and at zero camber (flat columns, where pchip's slopes freeze). It is not
+shape-preserving (it may overshoot between stations: on DTMB 4119's camber by 5e-4 in f/c near
+r/R = 0.34), which is harmless for these distributions; pitch keeps a positive exponential
+continuation outside the table. They are typically smooth near-polynomial curves, which
+not-a-knot reproduces exactly up to cubics.
 
 Why not ``interpax``: its monotonic mode is the same Fritsch-Carlson construction, but we need
 the end-slope limiter identical to scipy's (for the reference test), the double-``where``
@@ -61,10 +64,10 @@ Blade-table rules (:func:`interpolate_table`):
   0.15, ERRATA 5): each distribution is continued C1 from the end station with the
   interpolant's end slope ``d``: positive quantities (chord, thickness, pitch) as
   ``y_0 exp(d (r - r_0) / y_0)`` (linear in log y, so they stay positive), signed ones (skew,
-  rake, camber) linearly ``y_0 + d (r - r_0)``, with ``d`` the pchip end slope for camber and
-  the spline's end slope for skew and rake. For HSP-5 this gives at the hub r/R = 0.15:
-  c/D = 0.2891, t/D = 0.0450, P/D = 0.5106, skew = -1.711 deg (pchip gave -1.451),
-  f/c = 0.0065 (see docs/sections.md).
+  rake, camber) linearly ``y_0 + d (r - r_0)``, with ``d`` the pchip end slope for chord and
+  thickness and the spline's end slope for pitch, camber, skew and rake. For HSP-5 this gives
+  at the hub r/R = 0.15: c/D = 0.2891, t/D = 0.0450, P/D = 0.5112, skew = -1.711 deg (pchip
+  gave -1.451), f/c = 0.0066 (see docs/sections.md).
 """
 
 from __future__ import annotations
@@ -145,9 +148,10 @@ def spline_interpolate(x, y, xq, *, derivative: bool = False):
 
 # ---- blade-table rules ----------------------------------------------------------------------
 
-def _positive_extrapolated(x, y, xq):
-    """pchip inside; outside ``y_e exp(d_e (xq - x_e) / y_e)`` (positive, C1) where y_e > 0."""
-    d = pchip_slopes(x, y)
+def _positive_extrapolated(x, y, xq, slopes=pchip_slopes):
+    """The cubic Hermite with station ``slopes`` (pchip's by default) inside; outside
+    ``y_e exp(d_e (xq - x_e) / y_e)`` (positive, C1) where y_e > 0."""
+    d = slopes(x, y)
     inside = pchip_evaluate(x, y, d, xq)
 
     def tail(ye, de, xe):
@@ -177,9 +181,9 @@ def _tip_scaled(r, y, rq):
     return _positive_extrapolated(r, g, rq), _safe_sqrt(1.0 - rq)
 
 
-_POSITIVE = ("P_D",)
-_SIGNED_SPLINE = ("skew_deg", "rake_D")     # linear in the data (exact AD at flat columns)
-_SIGNED_PCHIP = ("f_c",)
+# linear in the data (exact AD at flat columns: constant pitch, zero camber, skew or rake)
+_POSITIVE_SPLINE = ("P_D",)
+_SIGNED_SPLINE = ("skew_deg", "rake_D", "f_c")
 FIELDS = ("c_D", "P_D", "skew_deg", "rake_D", "t_D", "f_c")
 
 
@@ -199,12 +203,10 @@ def interpolate_fields(table: BladeTable, r_R, fields: tuple[str, ...], *,
                 out[name] = g * root
             else:
                 out[name] = _positive_extrapolated(r, y, rq)
-        elif name in _POSITIVE:
-            out[name] = _positive_extrapolated(r, y, rq)
+        elif name in _POSITIVE_SPLINE:
+            out[name] = _positive_extrapolated(r, y, rq, slopes=spline_slopes)
         elif name in _SIGNED_SPLINE:
             out[name] = spline_interpolate(r, y, rq)
-        elif name in _SIGNED_PCHIP:
-            out[name] = pchip_interpolate(r, y, rq)
         else:
             raise ValueError(f"unknown blade-table field {name!r} (known: {', '.join(FIELDS)})")
     return out
@@ -216,8 +218,8 @@ def interpolate_table(table: BladeTable, r_R, *, hub_radius_ratio, zero_tip_chor
     """The blade table evaluated at query radii ``r_R`` (array), as a new :class:`BladeTable`.
 
     Pure JAX (jitted; ``zero_tip_chord`` static), differentiable w.r.t. every table value and
-    the query radii. Rules (module docstring): pchip for chord, thickness, pitch and camber,
-    the not-a-knot cubic spline (linear in the data) for skew and rake; chord and
+    the query radii. Rules (module docstring): pchip for chord and thickness, the not-a-knot
+    cubic spline (linear in the data) for pitch, camber, skew and rake; chord and
     thickness as ``y / sqrt(1 - r/R)`` when ``zero_tip_chord`` (static bool; use
     :func:`has_zero_tip_chord` on a concrete table); C1 continuation outside the table -- used
     only between the hub (``hub_radius_ratio``) and the first station, or between the last
