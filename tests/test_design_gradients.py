@@ -40,18 +40,19 @@ MESH = MeshOptions(chordwise_panels=10, radial_panels=8, wake_panels=16,
 PAIR_LIST_LENGTHS = (61440, 81920)
 
 
-def _space(uncambered=False):
+def _space(flat=False):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         prop = load_propeller(load_case("dtmb4119"))
-    if uncambered:
+    if flat:     # uncambered sections at a constant pitch: flat f/c and P/D columns
         prop = dataclasses.replace(prop, table=dataclasses.replace(
-            prop.table, f_c=jnp.zeros_like(prop.table.f_c)))
+            prop.table, f_c=jnp.zeros_like(prop.table.f_c),
+            P_D=jnp.full_like(prop.table.P_D, 1.08)))
     return make_design_space(prop, ("pitch", "skew", "chord", "camber"), control_points=3)
 
 
-def _directional_check(settings, j, seed, rtol, base=False, uncambered=False):
-    space = _space(uncambered)
+def _directional_check(settings, j, seed, rtol, base=False, flat=False):
+    space = _space(flat)
     lo, hi = bounds(space)
     rng = np.random.default_rng(seed)
     x = jnp.asarray(lo + (hi - lo) * rng.uniform(0.3, 0.7, lo.size))   # random admissible
@@ -100,14 +101,15 @@ def test_gradient_at_the_base_design():
                        seed=5, rtol=1e-5, base=True)
 
 
-def test_gradient_at_zero_camber_near_bollard():
-    """Uncambered sections (DTMB 4119's table with f/c = 0: zero camber, skew and rake, and
-    its zero tip chord) at J = 0.05, near bollard: d eta along a random direction, AD vs
-    central FD within 1e-5. The camber column is flat here. Under pchip its slopes froze at 0:
-    AD was 0.9 % off FD here (and 1-3 % per camber variable in KT at J = 0.7); the not-a-knot
-    spline now used for camber and pitch is linear in the data (docs/design.md)."""
+def test_gradient_at_zero_camber_and_constant_pitch_near_bollard():
+    """Uncambered sections at a constant P/D = 1.08 (DTMB 4119's table otherwise: zero skew
+    and rake, zero tip chord) at J = 0.05, near bollard: d eta along a random direction, AD
+    vs central FD within 1e-5. The camber and pitch columns are flat here. Under pchip their
+    slopes froze at 0 and AD was 1.4 % off FD here (0.9 % with only the camber flat; 1-3 %
+    per camber variable in KT at J = 0.7); the not-a-knot spline now used for camber and
+    pitch is linear in the data (docs/design.md)."""
     _directional_check(ow.SolverSettings(kutta="pressure", wake_pitch="undisturbed"), 0.05,
-                       seed=2, rtol=1e-5, base=True, uncambered=True)
+                       seed=2, rtol=1e-5, base=True, flat=True)
 
 
 def test_pitch_jacobian_by_colouring_equals_the_dense_jacobian():
