@@ -24,19 +24,15 @@ from __future__ import annotations
 import argparse
 import resource
 import time
-import warnings
 
 import jax
 import numpy as np
-from _report import best_of, report
+from _report import best_of, load_openwater, report
 
 import diffprop  # noqa: F401
 from diffprop.bem import influence, solver
 from diffprop.bem import openwater as ow
 from diffprop.geometry.mesh import MeshOptions
-from diffprop.io.case import load_case
-from diffprop.io.openwater_case import load_openwater_case
-from diffprop.io.propeller import load_propeller
 
 JS = (0.5, 0.7, 0.833, 0.9, 1.0, 1.1)
 
@@ -48,11 +44,7 @@ def main(argv=None) -> int:
     ap.add_argument("--wake", default=None, choices=("aligned", "undisturbed"))
     ap.add_argument("--profile", action="store_true", help="also time each stage")
     args = ap.parse_args(argv)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        case = load_case("dtmb4119")
-        prop = load_propeller(case)
-    owc = load_openwater_case(case)
+    _, prop, owc = load_openwater("dtmb4119")
     settings = owc.settings
     if args.wake:
         settings = ow.SolverSettings(kutta=settings.kutta, wake_pitch=args.wake)

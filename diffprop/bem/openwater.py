@@ -260,15 +260,8 @@ def wake_matrix(model: OpenWaterModel, wake_nodes, near_wake):
     return solver.assemble_wake(body, solver.NearLists(model.near.body, near_wake))
 
 
-def flow_for_wake_matrix(model: OpenWaterModel, body, w, advance_ratio,
-                         conditions: OpenWaterConditions, *, kutta, tolerance, max_iterations):
-    """The flow (potential, wake jumps, velocity, pressure) for a given wake matrix ``w``. The
-    wake enters the solve only through W (docs/bem.md, one factorisation for all J), so W is
-    the whole dependence of the flow on the sheet's shape: ``body`` (``bem_body``) gives the
-    blade and hub patches, whose panels carry the inflow and the pressures (so it must be
-    built from the same mesh as ``model`` where the geometry is differentiated); its wake
-    nodes are not read."""
-    panels = solver.body_panels(body)
+def _flow(model, body, panels, w, advance_ratio, conditions, *, kutta, tolerance,
+          max_iterations):
     prop = model.propeller
     n, d = conditions.shaft_speed_rps, prop.diameter_m
     va = advance_ratio * n * d
@@ -278,16 +271,37 @@ def flow_for_wake_matrix(model: OpenWaterModel, body, w, advance_ratio,
                              tolerance=tolerance, max_iterations=max_iterations)
 
 
+def flow_for_wake_matrix(model: OpenWaterModel, body, w, advance_ratio,
+                         conditions: OpenWaterConditions, *, kutta, tolerance, max_iterations):
+    """The flow (potential, wake jumps, velocity, pressure) for a given wake matrix ``w``. The
+    wake enters the solve only through W (docs/bem.md, one factorisation for all J), so W is
+    the whole dependence of the flow on the sheet's shape: ``body`` (``bem_body``) gives the
+    blade and hub patches, whose panels carry the inflow and the pressures (so it must be
+    built from the same mesh as ``model`` where the geometry is differentiated); its wake
+    nodes are not read."""
+    return _flow(model, body, solver.body_panels(body), w, advance_ratio, conditions,
+                 kutta=kutta, tolerance=tolerance, max_iterations=max_iterations)
+
+
+def flow_and_forces(model: OpenWaterModel, body, w, advance_ratio,
+                    conditions: OpenWaterConditions, *, kutta, tolerance, max_iterations,
+                    friction):
+    """:func:`flow_for_wake_matrix` and the forces on it (:func:`point_forces`), the body's
+    panels built once for both."""
+    panels = solver.body_panels(body)
+    flow = _flow(model, body, panels, w, advance_ratio, conditions, kutta=kutta,
+                 tolerance=tolerance, max_iterations=max_iterations)
+    return flow, point_forces(model, flow, panels, advance_ratio, conditions,
+                              friction=friction)
+
+
 def solve_with_wake(model: OpenWaterModel, wake_nodes, near_wake, advance_ratio,
                      conditions: OpenWaterConditions, *, kutta, tolerance, max_iterations,
                      friction):
-    body = bem_body(model.mesh, wake_nodes)
-    w = wake_matrix(model, wake_nodes, near_wake)
-    flow = flow_for_wake_matrix(model, body, w, advance_ratio, conditions, kutta=kutta,
-                                tolerance=tolerance, max_iterations=max_iterations)
-    forces = point_forces(model, flow, solver.body_panels(body), advance_ratio, conditions,
-                          friction=friction)
-    return flow, forces
+    return flow_and_forces(model, bem_body(model.mesh, wake_nodes),
+                           wake_matrix(model, wake_nodes, near_wake), advance_ratio,
+                           conditions, kutta=kutta, tolerance=tolerance,
+                           max_iterations=max_iterations, friction=friction)
 
 
 _solve_with_wake = jax.jit(solve_with_wake,

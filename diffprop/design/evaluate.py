@@ -35,7 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from diffprop._pytree import pytree_dataclass, static_field
-from diffprop.bem import influence, solver
+from diffprop.bem import influence
 from diffprop.bem import openwater as ow
 from diffprop.bem.anderson import anderson_start, anderson_step
 from diffprop.bem.cavitation import smooth_minimum
@@ -323,9 +323,8 @@ def _evaluate_body(space, x, near_body, near_wake, pitch_ref, j, conditions, set
         wake_change = jnp.asarray(0.0)
     # the body's wake nodes are not read by the flow (W carries the wake); its patches are
     body = ow.bem_body(model.mesh, ow.wake_nodes_for(model, pitch))
-    flow = ow.flow_for_wake_matrix(model, body, w, j, conditions, **_flow_options(settings))
-    forces = ow.point_forces(model, flow, solver.body_panels(body), j, conditions,
-                             friction=settings.friction)
+    flow, forces = ow.flow_and_forces(model, body, w, j, conditions, **_flow_options(settings),
+                                      friction=settings.friction)
     mesh = model.mesh
     nc, mc = mesh.chordwise_panels, mesh.radial_panels
     d, n = prop.diameter_m, conditions.shaft_speed_rps
