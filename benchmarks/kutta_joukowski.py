@@ -49,10 +49,10 @@ from diffprop.io.mesh_case import mesh_options
 from diffprop.io.output import atomic_write_text
 
 
-def segment_velocity(points, starts, ends, strengths, core=1e-9):
-    """Velocity (P, 3) induced at ``points`` (P, 3) by straight vortex segments start -> end
-    (S, 3) of circulation ``strengths`` (S,) (right-handed about start -> end):
-    u = Gamma/(4 pi) (r1 x r2)/|r1 x r2|^2 r0 . (r1/|r1| - r2/|r2|) (Katz & Plotkin eq. 10.115),
+def segment_velocity_matrix(points, starts, ends, core=1e-9):
+    """Velocity (P, S, 3) induced at ``points`` (P, 3) by each straight vortex segment
+    start -> end (S, 3) of unit circulation (right-handed about start -> end):
+    u = 1/(4 pi) (r1 x r2)/|r1 x r2|^2 r0 . (r1/|r1| - r2/|r2|) (Katz & Plotkin eq. 10.115),
     zero within ``core`` (relative to the segment length) of a segment's line."""
     r1 = points[:, None, :] - starts[None]
     r2 = points[:, None, :] - ends[None]
@@ -64,7 +64,14 @@ def segment_velocity(points, starts, ends, strengths, core=1e-9):
     proj = (np.sum(r0 * r1, -1) / np.where(ok, n1, 1.0)
             - np.sum(r0 * r2, -1) / np.where(ok, n2, 1.0))
     k = np.where(ok, proj / np.where(ok, cross2, 1.0), 0.0)
-    return np.einsum("ps,psa->pa", strengths[None] * k, cross) / (4.0 * np.pi)
+    return k[..., None] * cross / (4.0 * np.pi)
+
+
+def segment_velocity(points, starts, ends, strengths, core=1e-9):
+    """Velocity (P, 3) induced at ``points`` (P, 3) by straight vortex segments start -> end
+    (S, 3) of circulation ``strengths`` (S,): :func:`segment_velocity_matrix` summed."""
+    return np.einsum("s,psa->pa", strengths,
+                     segment_velocity_matrix(points, starts, ends, core))
 
 
 def lifting_line(blade_nodes, wake_nodes, gamma, chord_fraction):

@@ -3,13 +3,15 @@
     python benchmarks/mesh_convergence.py [--case dtmb4119] [--meshes 20,16 40,32]
         [--J 0.5,0.833] [--tip 1.0] [--radial-spacing cosine half-cosine]
         [--reynolds 1e6 ...] [--friction-line ittc78] [--le-exponent 1.5]
-        [--kutta linear] [--wake undisturbed] [--tip-closure-span 0.05] [--json FILE]
+        [--kutta linear] [--wake undisturbed] [--tip-closure-span 0.05]
+        [--wake-length 4 8 --wake-panels 80 160] [--json FILE]
 
 For each mesh (NC chordwise panels per side, MC radial) and each J: KT, 10 KQ (viscous and
-inviscid), eta and the convergence flags, with the case's solver settings (DTMB 4119: pressure
-Kutta and aligned wake from the undisturbed pitch) unless ``--kutta`` / ``--wake`` replace
-them, Re(0.7R) from the case or each of ``--reynolds``. Prints a table and writes JSON (a
-list of rows).
+inviscid), eta, the convergence flags and the circulation's odd-even content
+(``circulation_oscillation``, docs/bem.md "Radial convergence"), with the case's solver
+settings (DTMB 4119: pressure Kutta and aligned wake from the undisturbed pitch) unless
+``--kutta`` / ``--wake`` replace them, Re(0.7R) from the case or each of ``--reynolds``.
+Prints a table and writes JSON (a list of rows).
 """
 
 from __future__ import annotations
@@ -26,6 +28,18 @@ import diffprop  # noqa: F401  (float64)
 from diffprop.bem import openwater as ow
 from diffprop.bem.solver import KUTTA_CONDITIONS
 from diffprop.geometry.mesh import MeshOptions
+
+
+def circulation_oscillation(circulation, r_R, outer=0.95):
+    """Odd-even (sawtooth) content of the radial circulation: max over the strips inside
+    r/R = ``outer`` of |G_(j-1) - 2 G_j + G_(j+1)| / 4 over max |G|. The tip's own curvature
+    is left out. A smooth G gives 3e-3 to 4e-3 at 24 strips and 5e-4 to 1e-3 at 48-96
+    (DTMB 4119, linear Kutta); an odd-even mode of the pressure Kutta shows as 5e-3 at 64
+    strips and about 1 at 80."""
+    g = np.asarray(circulation)
+    alternating = np.abs(g[:-2] - 2.0 * g[1:-1] + g[2:]) / 4.0
+    inner = np.asarray(r_R)[1:-1] < outer
+    return float(alternating[inner].max() / np.abs(g).max())
 
 
 def main(argv=None):
@@ -49,15 +63,29 @@ def main(argv=None):
                     help="wake pitch (default: the case's)")
     ap.add_argument("--tip-closure-span", type=float, default=MeshOptions().tip_closure_span,
                     help="span fraction of the elliptic tip closure (MeshOptions)")
+    ap.add_argument("--wake-length", nargs="+", type=float,
+                    default=[MeshOptions().wake_length_D],
+                    help="axial length(s) of the wake sheet / D (MeshOptions.wake_length_D)")
+    ap.add_argument("--wake-panels", nargs="+", type=int, default=None,
+                    help="wake panels per strip, one per --wake-length (default: the "
+                         "MeshOptions count scaled with the length, so the panels keep "
+                         "their size)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     _, prop, owc = load_openwater(args.case)
     settings = dataclasses.replace(owc.settings, kutta=args.kutta or owc.settings.kutta,
                                    wake_pitch=args.wake or owc.settings.wake_pitch)
+    base = MeshOptions()
+    wake_panels = args.wake_panels or [
+        round(base.wake_panels * length / base.wake_length_D) for length in args.wake_length]
+    if len(wake_panels) != len(args.wake_length):
+        ap.error("--wake-panels needs one count per --wake-length")
     rows = []
     for spec in args.meshes:
         nc, mc = (int(v) for v in spec.split(","))
-        for tip, spacing in ((t, s) for t in args.tip for s in args.radial_spacing):
+        for tip, spacing, (wake_length, n_wake) in (
+                (t, s, w) for t in args.tip for s in args.radial_spacing
+                for w in zip(args.wake_length, wake_panels, strict=True)):
             t0 = time.perf_counter()
             chordwise = MeshOptions().chordwise_spacing
             if args.le_exponent is not None:
@@ -68,7 +96,9 @@ def main(argv=None):
             model = ow.prepare(prop, MeshOptions(chordwise_panels=nc, radial_panels=mc,
                                                  tip_r_R=tip, radial_spacing=spacing,
                                                  chordwise_spacing=chordwise,
-                                                 tip_closure_span=args.tip_closure_span))
+                                                 tip_closure_span=args.tip_closure_span,
+                                                 wake_length_D=wake_length,
+                                                 wake_panels=n_wake))
             for j, re in ((float(v), re) for v in args.J.split(",")
                           for re in (args.reynolds or [owc.conditions.reynolds_07R])):
                 cond = dataclasses.replace(owc.conditions, reynolds_07R=re,
@@ -82,19 +112,24 @@ def main(argv=None):
                     "J": j, "reynolds_07R": re, "friction_line": cond.friction_line,
                     "kutta": settings.kutta, "wake_pitch": settings.wake_pitch,
                     "tip_closure_span": args.tip_closure_span,
+                    "wake_length_D": wake_length, "wake_panels": n_wake,
                     "KT": float(f.thrust_coefficient),
                     "10KQ": 10 * float(f.torque_coefficient), "eta": float(f.efficiency),
                     "KT_inviscid": float(f.thrust_coefficient_inviscid),
                     "10KQ_inviscid": 10 * float(f.torque_coefficient_inviscid),
                     "kutta_converged": bool(p.flow.kutta_converged),
                     "wake_converged": bool(p.wake_converged),
+                    "circulation_oscillation": circulation_oscillation(
+                        p.circulation, p.strip_radius_m / model.mesh.radius_m),
                     "seconds": time.perf_counter() - t0,
                 })
                 r = rows[-1]
-                print(f"{r['mesh']:>6s} {spacing} tip {tip:.3f} N {r['key_panels']:5d} J {j:.3f} "
+                print(f"{r['mesh']:>6s} {spacing} tip {tip:.3f} wake {wake_length:g} D x "
+                      f"{n_wake} N {r['key_panels']:5d} J {j:.3f} "
                       f"Re {re} "
                       f"KT {r['KT']:.4f} 10KQ {r['10KQ']:.4f} KT_inv {r['KT_inviscid']:.4f} "
-                      f"10KQ_inv {r['10KQ_inviscid']:.4f} kutta {r['kutta_converged']} "
+                      f"10KQ_inv {r['10KQ_inviscid']:.4f} osc {r['circulation_oscillation']:.1e} "
+                      f"kutta {r['kutta_converged']} "
                       f"wake {r['wake_converged']}", flush=True)
     if args.json:
         with open(args.json, "w") as fh:
