@@ -7,6 +7,7 @@ import pytest
 
 import diffprop  # noqa: F401
 from diffprop.bem import openwater as ow
+from diffprop.bem import solver
 from diffprop.geometry.mesh import MeshOptions
 from diffprop.io.case import load_case
 from diffprop.io.openwater_case import load_openwater_case
@@ -49,17 +50,69 @@ def test_extreme_advance_ratios_are_finite_with_flags(dtmb, coarse_model, j):
     assert float(np.min(p.wake_pitch_m)) > 0.3 * float(dtmb[0].diameter_m)
 
 
+def _fixed_wake_flow(model, owc, advance_ratio, **kutta):
+    """solver.solve_flow on the undisturbed-pitch sheet (so that the Kutta options reach it)."""
+    prop, n = model.propeller, owc.conditions.shaft_speed_rps
+    pitch = ow.undisturbed_wake_pitch(model, advance_ratio, owc.settings.wake_pitch_floor)
+    wake = ow.wake_nodes_for(model, pitch)
+    w = ow.wake_matrix(model, wake, ow._wake_near(model, wake))
+    body = ow.bem_body(model.mesh, wake)
+    inflow = ow.inflow_velocity(solver.body_panels(body).centroids,
+                                advance_ratio * n * prop.diameter_m, n, model.mesh.rotation)
+    return solver.solve_flow(body, model.matrices, model.factors, inflow, w,
+                             density=owc.conditions.density_kg_m3, **kutta)
+
+
 def test_pressure_kutta_removes_the_trailing_edge_jump(dtmb, coarse_model):
     """The linear Morino condition leaves a pressure jump at the trailing edge (bem-pitfalls);
-    the Newton pressure-Kutta iteration drives it below 1e-10 of the local dynamic pressure."""
+    the Newton pressure-Kutta iteration removes it: to 1e-10 of the local dynamic pressure
+    without the radial dissipation (``dissipation=0``), and to within that dissipation with
+    it (measured 7.3e-3 on this 8-strip mesh, where the dissipation is largest relative to
+    the solution; 4e-3 on the default mesh, docs/bem.md "Radial convergence"), against
+    0.14 left by the linear form here."""
     _, owc = dtmb
     lin = ow.solve_point(coarse_model, 0.833, owc.conditions,
                          ow.SolverSettings(kutta="linear", wake_pitch="undisturbed"))
     prs = ow.solve_point(coarse_model, 0.833, owc.conditions,
                          ow.SolverSettings(kutta="pressure", wake_pitch="undisturbed"))
-    assert float(lin.flow.kutta_residual) > 1e-3
-    assert float(prs.flow.kutta_residual) < 1e-10
+    exact = _fixed_wake_flow(coarse_model, owc, 0.833, kutta="pressure", dissipation=0.0)
+    assert float(lin.flow.kutta_residual) > 0.1
+    assert float(prs.flow.kutta_residual) < 0.01
     assert bool(prs.flow.kutta_converged)
+    assert float(exact.kutta_residual) < 1e-10
+    assert bool(exact.kutta_converged)
+
+
+def test_kutta_dissipation_removes_the_odd_even_mode(dtmb):
+    """Strips narrower than the trailing-edge panels (here 6 chordwise panels per side x 24
+    strips) leave equal pressure nearly blind to an alternating (sawtooth) circulation:
+    without the dissipation Newton does not converge and ends on a sawtooth of amplitude
+    about 10 (the physical peak is 0.06); with it the iteration converges to a smooth
+    circulation whose peak is within 25 % of the linear Kutta's (measured +19 %: with 6
+    chordwise panels the two forms differ more than the +4 % of the default mesh). The
+    same mode stalls the default 20 chordwise panels at 80 and 96 strips (docs/bem.md
+    "Radial convergence"); this mesh shows it at CI cost. The odd-even content is
+    max |G_(j-1) - 2 G_j + G_(j+1)| / 4 over max |G| inside r/R = 0.95: 0.97 without the
+    dissipation, 0.024 with it; bound 0.05."""
+    prop, owc = dtmb
+    model = ow.prepare(prop, MeshOptions(chordwise_panels=6, radial_panels=24))
+    r_R = np.asarray(model.strips.radius_m) / float(model.mesh.radius_m)
+
+    def odd_even(jump):
+        g = np.asarray(jump)
+        alternating = np.abs(g[:-2] - 2.0 * g[1:-1] + g[2:]) / 4.0
+        return alternating[r_R[1:-1] < 0.95].max() / np.abs(g).max()
+
+    linear = _fixed_wake_flow(model, owc, 0.833, kutta="linear")
+    bare = _fixed_wake_flow(model, owc, 0.833, kutta="pressure", dissipation=0.0)
+    damped = _fixed_wake_flow(model, owc, 0.833, kutta="pressure")
+    peak = float(np.abs(linear.wake_jump).max())
+    assert not bool(bare.kutta_converged)
+    assert float(np.abs(bare.wake_jump).max()) > 10.0 * peak
+    assert odd_even(bare.wake_jump) > 0.5
+    assert bool(damped.kutta_converged)
+    assert abs(float(np.abs(damped.wake_jump).max()) / peak - 1.0) < 0.25
+    assert odd_even(damped.wake_jump) < 0.05
 
 
 def test_left_handed_mirror_has_the_same_coefficients(dtmb):

@@ -28,7 +28,11 @@ jumps (a Woodbury-type low-rank update). The Kutta condition then is an MC x MC 
   iteration reports whether it converged. ``"pressure-te"`` makes the pressures equal at the
   trailing edge itself, each side extrapolated from its last two panels
   (:func:`trailing_edge_extrapolation`). Under differentiation it is treated by the
-  implicit function theorem (``jax.lax.custom_root``), not by unrolling.
+  implicit function theorem (``jax.lax.custom_root``), not by unrolling. Both pressure forms
+  carry a small fourth-difference dissipation across the strips
+  (:data:`KUTTA_DISSIPATION`, :func:`kutta_dissipation`), which removes an odd-even
+  (sawtooth) mode of the circulation that equal pressure alone cannot see on fine radial
+  meshes (docs/bem.md, "Radial convergence").
 
 The large linear solves use ``jax.lax.custom_linear_solve`` with the LU factors (held out
 of the differentiated path), so reverse mode costs one adjoint (transposed) solve.
@@ -278,6 +282,7 @@ class FlowSolution:
     inflow: jnp.ndarray             # V_in at centroids (N, 3)
     pressure: jnp.ndarray           # p - p_0 (N,), Pa
     kutta_residual: jnp.ndarray     # max |p_back - p_face| / (0.5 rho |V_in,TE|^2) at the TE
+    #                                 (the pressure forms: over the strips that carry it)
     kutta_iterations: jnp.ndarray
     kutta_converged: jnp.ndarray    # bool
 
@@ -295,6 +300,38 @@ def _surface_flow(body: BemBody, panels, phi, inflow, density):
 #: the Kutta conditions of :func:`solve_flow` (``[bem] kutta``)
 KUTTA_CONDITIONS = ("pressure", "linear", "pressure-te")
 
+# Weight of the pressure Kutta's fourth-difference dissipation (:func:`kutta_dissipation`).
+# Chosen on DTMB 4119 at J = 0.833 (docs/bem.md, "Radial convergence"): 1 moves the default
+# 20 x 24 mesh's inviscid KT by 1e-5 and lets 80 and 96 strips converge (0.1, 0.01 and 0
+# did not at 80 strips; 10 moved the default mesh's KT by 5e-4 relative).
+KUTTA_DISSIPATION = 1.0
+KUTTA_DISSIPATION_STRIPS = 48
+
+
+def kutta_dissipation(jump, reference, weight):
+    '''The dissipation ``-weight D2^T D2 (jump / reference)`` added to the pressure-Kutta
+    residual of the strips that carry one (MC',) (dimensionless, like the residual).
+
+    D2 is the (MC'-2) x MC' second difference across the strips, so D2^T D2 is the
+    fourth difference in the interior with the natural end rows of a smoothing penalty: it
+    vanishes on linear distributions and is O(h^4 d^4 Gamma / ds^4) on smooth ones, while
+    the odd-even mode (-1)^j A gets 16 A. Why it is needed: the surface velocity comes from
+    central differences of the potential across the strips (``surface_velocity``), which a
+    sawtooth in the trailing-edge jumps does not reach, and once the strips are narrower
+    than the trailing-edge panels the chordwise part of the residual hardly sees it either.
+    Equal pressure then leaves that mode nearly free: on DTMB 4119 (20 per side, J = 0.833,
+    fixed wake) Newton's root had a sawtooth of 0.5 % of the peak circulation at 64 strips,
+    and at 80 and 96 strips Newton stalled at a residual of 1e-4 with an alternating
+    circulation of +-25 to +-47 (the peak is 0.034). The sign follows the residual's own:
+    (p_back - p_face) falls as the jump (phi_back - phi_face) grows. This is the
+    artificial dissipation of central-difference flow solvers (Jameson, Schmidt & Turkel
+    1981), applied to the Kutta equations only.
+    '''
+    g = jump / reference
+    d2 = g[:-2] - 2.0 * g[1:-1] + g[2:]
+    penalty = jnp.zeros_like(g).at[:-2].add(d2).at[1:-1].add(-2.0 * d2).at[2:].add(d2)
+    return -weight * penalty
+
 
 def solve_flow(
     body: BemBody,
@@ -307,6 +344,7 @@ def solve_flow(
     kutta: str = "pressure",
     tolerance: float = 1e-12,
     max_iterations: int = 30,
+    dissipation: float = KUTTA_DISSIPATION,
 ) -> FlowSolution:
     """Solve eq. (5) with the Kutta condition for the inflow ``V_in`` at the key centroids.
 
@@ -314,7 +352,9 @@ def solve_flow(
     trailing-edge panels of each strip) or "pressure-te" (equal pressure at the trailing edge
     itself: each side's pressure extrapolated from its last two panels, linear in the square
     root of the arc length from the trailing edge, :func:`trailing_edge_extrapolation`).
-    ``tolerance`` is on the TE pressure jump normalised by the local 0.5 rho |V_in|^2.
+    ``tolerance`` is on the TE pressure jump normalised by the local 0.5 rho |V_in|^2, plus
+    the pressure forms' dissipation (weight ``dissipation``, :func:`kutta_dissipation`; 0
+    turns it off).
     """
     panels = body_panels(body)
     sigma = -jnp.sum(inflow * panels.normals, axis=-1)
@@ -365,15 +405,22 @@ def solve_flow(
         def te_pressures(p):
             return p[face], p[back]
 
+    n_pressure = anchor + 1 if k_tip else mc      # strips that carry equal pressure
+    reference = jnp.max(jnp.abs(jump_linear)) + 1e-30
+
     def residual(jump):
         phi = phi_b + influence_w @ jump
         _, p = _surface_flow(body, panels, phi, inflow, density)
         p_face, p_back = te_pressures(p)
-        pressure_jump = (p_back - p_face) / scale
+        pressure_jump = (p_back - p_face)[:n_pressure] / scale[:n_pressure]
+        if dissipation and kutta != "linear" and n_pressure >= 3:
+            pressure_jump = pressure_jump + kutta_dissipation(
+                (jump - jump_linear)[:n_pressure], reference,
+                dissipation * (n_pressure / KUTTA_DISSIPATION_STRIPS) ** 2)
         if not k_tip:
             return pressure_jump
         closure = (jump[anchor + 1:] - ratio * jump[anchor]) / (jnp.max(jnp.abs(jump)) + 1e-30)
-        return jnp.concatenate([pressure_jump[:anchor + 1], closure])
+        return jnp.concatenate([pressure_jump, closure])
 
     if kutta == "linear":
         jump = jump_linear
@@ -387,6 +434,11 @@ def solve_flow(
         raise ValueError(f"kutta must be one of {KUTTA_CONDITIONS}, got {kutta!r}")
     phi = phi_b + influence_w @ jump
     vel, p = _surface_flow(body, panels, phi, inflow, density)
+    if kutta != "linear":
+        # what is left of the pressure jump itself (the iteration's residual also holds the
+        # dissipation, which is what it drove below the tolerance)
+        p_face, p_back = te_pressures(p)
+        res = jnp.max(jnp.abs((p_back - p_face)[:n_pressure] / scale[:n_pressure]))
     return FlowSolution(phi, jump, sigma, vel, inflow, p, res, iters, converged)
 
 
