@@ -300,10 +300,13 @@ def _surface_flow(body: BemBody, panels, phi, inflow, density):
 #: the Kutta conditions of :func:`solve_flow` (``[bem] kutta``)
 KUTTA_CONDITIONS = ("pressure", "linear", "pressure-te")
 
-# Weight of the pressure Kutta's fourth-difference dissipation (:func:`kutta_dissipation`).
-# Chosen on DTMB 4119 at J = 0.833 (docs/bem.md, "Radial convergence"): 1 moves the default
-# 20 x 24 mesh's inviscid KT by 1e-5 and lets 80 and 96 strips converge (0.1, 0.01 and 0
-# did not at 80 strips; 10 moved the default mesh's KT by 5e-4 relative).
+# Weight of the pressure Kutta's fourth-difference dissipation (:func:`kutta_dissipation`),
+# applied as KUTTA_DISSIPATION (M' / KUTTA_DISSIPATION_STRIPS)^2 for M' strips, so that it
+# vanishes like h^2 on smooth solutions. Chosen on DTMB 4119 at J = 0.833 (docs/bem.md,
+# "Radial convergence"): it leaves the default 20 x 24 mesh's inviscid KT unchanged to 5
+# digits and lets 80 and 96 strips converge. A first version without the (M'/48)^2 factor,
+# acting on the jumps rather than on their correction to the Morino ones, did not converge
+# at 80 strips with weights 0.1 and 0.01, and with 10 moved the default mesh's KT by 5e-4.
 KUTTA_DISSIPATION = 1.0
 KUTTA_DISSIPATION_STRIPS = 48
 
