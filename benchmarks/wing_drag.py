@@ -49,10 +49,10 @@ def cambered_elliptic_wing(n_chord, n_span, aspect_ratio, thickness_ratio, cambe
     return nodes, wake, span, np.pi * span / 4.0
 
 
-def wing_forces(n_chord, aspect_ratio, thickness_ratio, camber_ratio, alpha_deg, kutta,
-                n_span=20):
-    nodes, wake, span, area = cambered_elliptic_wing(n_chord, n_span, aspect_ratio,
-                                                     thickness_ratio, camber_ratio)
+def solve_wing(nodes, wake, alpha_deg, kutta):
+    """The flow round the wing (unit free stream at ``alpha_deg``, density 1) and the
+    pressure lift and drag per strip (MC,)."""
+    n_span = nodes.shape[1] - 1
     body = solver.BemBody((jnp.asarray(nodes),), jnp.asarray(wake), 1)
     near = solver.near_lists(body)
     matrices = solver.assemble_body(body, near)
@@ -65,6 +65,14 @@ def wing_forces(n_chord, aspect_ratio, thickness_ratio, camber_ratio, alpha_deg,
              * np.asarray(panels.areas)[:, None]).reshape(-1, n_span, 3).sum(0)
     lift = force[:, 2] * np.cos(a) - force[:, 0] * np.sin(a)
     drag = force[:, 2] * np.sin(a) + force[:, 0] * np.cos(a)
+    return flow, lift, drag
+
+
+def wing_forces(n_chord, aspect_ratio, thickness_ratio, camber_ratio, alpha_deg, kutta,
+                n_span=20):
+    nodes, wake, span, area = cambered_elliptic_wing(n_chord, n_span, aspect_ratio,
+                                                     thickness_ratio, camber_ratio)
+    flow, lift, drag = solve_wing(nodes, wake, alpha_deg, kutta)
     cl, cdp = lift.sum() / (0.5 * area), drag.sum() / (0.5 * area)
     kj = lift / (np.asarray(flow.wake_jump) * np.diff(nodes[0, :, 1]))
     mid = slice(n_span // 4, 3 * n_span // 4)          # |2y/b| < 0.7

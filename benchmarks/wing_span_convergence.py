@@ -31,10 +31,9 @@ from __future__ import annotations
 import argparse
 import json
 
-import jax.numpy as jnp
 import numpy as np
 from kutta_joukowski import segment_velocity_matrix
-from wing_drag import cambered_elliptic_wing
+from wing_drag import cambered_elliptic_wing, solve_wing
 
 import diffprop  # noqa: F401  (float64)
 from diffprop.bem import solver
@@ -53,17 +52,8 @@ def panel_wing(n_span, aspect_ratio, kutta, n_chord=20, thickness_ratio=0.06):
     """C_L / alpha and the normalised strip circulation of the panel solution."""
     nodes, wake, span, area = cambered_elliptic_wing(n_chord, n_span, aspect_ratio,
                                                      thickness_ratio, 0.0)
-    body = solver.BemBody((jnp.asarray(nodes),), jnp.asarray(wake), 1)
-    near = solver.near_lists(body)
-    matrices = solver.assemble_body(body, near)
-    panels = solver.body_panels(body)
+    flow, lift, _ = solve_wing(nodes, wake, ALPHA_DEG, kutta)
     a = np.radians(ALPHA_DEG)
-    inflow = jnp.broadcast_to(jnp.array([np.cos(a), 0.0, np.sin(a)]), panels.centroids.shape)
-    flow = solver.solve_flow(body, matrices, solver.factorise(matrices.dipole), inflow,
-                             solver.assemble_wake(body, near), density=1.0, kutta=kutta)
-    force = (-np.asarray(flow.pressure)[:, None] * np.asarray(panels.normals)
-             * np.asarray(panels.areas)[:, None]).reshape(-1, n_span, 3).sum(0)
-    lift = force[:, 2] * np.cos(a) - force[:, 0] * np.sin(a)
     y = nodes[0, :, 1]
     eta = (y[1:] + y[:-1]) / span
     return {"CL_per_rad": float(lift.sum() / (0.5 * area) / a),
