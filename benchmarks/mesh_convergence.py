@@ -8,10 +8,10 @@
 
 For each mesh (NC chordwise panels per side, MC radial) and each J: KT, 10 KQ (viscous and
 inviscid), eta, the convergence flags and the circulation's odd-even content
-(``circulation_oscillation``, docs/bem.md "Radial convergence"), with the case's solver
-settings (DTMB 4119: pressure Kutta and aligned wake from the undisturbed pitch) unless
-``--kutta`` / ``--wake`` replace them, Re(0.7R) from the case or each of ``--reynolds``.
-Prints a table and writes JSON (a list of rows).
+(``circulation_oscillation``: ``solver.odd_even_content``, docs/bem.md "Radial
+convergence"), with the case's solver settings (DTMB 4119: pressure Kutta and aligned wake
+from the undisturbed pitch) unless ``--kutta`` / ``--wake`` replace them, Re(0.7R) from the
+case or each of ``--reynolds``. Prints a table and writes JSON (a list of rows).
 """
 
 from __future__ import annotations
@@ -26,20 +26,9 @@ from _report import load_openwater
 
 import diffprop  # noqa: F401  (float64)
 from diffprop.bem import openwater as ow
+from diffprop.bem import solver
 from diffprop.bem.solver import KUTTA_CONDITIONS
 from diffprop.geometry.mesh import MeshOptions
-
-
-def circulation_oscillation(circulation, r_R, outer=0.95):
-    """Odd-even (sawtooth) content of the radial circulation: max over the strips inside
-    r/R = ``outer`` of |G_(j-1) - 2 G_j + G_(j+1)| / 4 over max |G|. The tip's own curvature
-    is left out. A smooth G gives 3e-3 to 4e-3 at 24 strips and 5e-4 to 1e-3 at 48-96
-    (DTMB 4119, linear Kutta); an odd-even mode of the pressure Kutta shows as 5e-3 at 64
-    strips and about 1 at 80."""
-    g = np.asarray(circulation)
-    alternating = np.abs(g[:-2] - 2.0 * g[1:-1] + g[2:]) / 4.0
-    inner = np.asarray(r_R)[1:-1] < outer
-    return float(alternating[inner].max() / np.abs(g).max())
 
 
 def main(argv=None):
@@ -119,8 +108,8 @@ def main(argv=None):
                     "10KQ_inviscid": 10 * float(f.torque_coefficient_inviscid),
                     "kutta_converged": bool(p.flow.kutta_converged),
                     "wake_converged": bool(p.wake_converged),
-                    "circulation_oscillation": circulation_oscillation(
-                        p.circulation, p.strip_radius_m / model.mesh.radius_m),
+                    "circulation_oscillation": float(solver.odd_even_content(
+                        p.circulation, p.strip_radius_m / model.mesh.radius_m)),
                     "seconds": time.perf_counter() - t0,
                 })
                 r = rows[-1]

@@ -50,17 +50,15 @@ def test_extreme_advance_ratios_are_finite_with_flags(dtmb, coarse_model, j):
     assert float(np.min(p.wake_pitch_m)) > 0.3 * float(dtmb[0].diameter_m)
 
 
-def _fixed_wake_flow(model, owc, advance_ratio, **kutta):
-    """solver.solve_flow on the undisturbed-pitch sheet (so that the Kutta options reach it)."""
-    prop, n = model.propeller, owc.conditions.shaft_speed_rps
+def _fixed_wake_flow(model, owc, advance_ratio, kutta, dissipation=solver.KUTTA_DISSIPATION):
+    """The flow on the undisturbed-pitch sheet, with the Kutta dissipation weight given
+    (``ow.flow_for_wake_matrix``; ``solve_point`` takes the default)."""
     pitch = ow.undisturbed_wake_pitch(model, advance_ratio, owc.settings.wake_pitch_floor)
     wake = ow.wake_nodes_for(model, pitch)
     w = ow.wake_matrix(model, wake, ow._wake_near(model, wake))
-    body = ow.bem_body(model.mesh, wake)
-    inflow = ow.inflow_velocity(solver.body_panels(body).centroids,
-                                advance_ratio * n * prop.diameter_m, n, model.mesh.rotation)
-    return solver.solve_flow(body, model.matrices, model.factors, inflow, w,
-                             density=owc.conditions.density_kg_m3, **kutta)
+    return ow.flow_for_wake_matrix(model, ow.bem_body(model.mesh, wake), w, advance_ratio,
+                                   owc.conditions, kutta=kutta, tolerance=1e-12,
+                                   max_iterations=30, dissipation=dissipation)
 
 
 def test_pressure_kutta_removes_the_trailing_edge_jump(dtmb, coarse_model):
@@ -99,9 +97,7 @@ def test_kutta_dissipation_removes_the_odd_even_mode(dtmb):
     r_R = np.asarray(model.strips.radius_m) / float(model.mesh.radius_m)
 
     def odd_even(jump):
-        g = np.asarray(jump)
-        alternating = np.abs(g[:-2] - 2.0 * g[1:-1] + g[2:]) / 4.0
-        return alternating[r_R[1:-1] < 0.95].max() / np.abs(g).max()
+        return float(solver.odd_even_content(jump, r_R))
 
     linear = _fixed_wake_flow(model, owc, 0.833, kutta="linear")
     bare = _fixed_wake_flow(model, owc, 0.833, kutta="pressure", dissipation=0.0)

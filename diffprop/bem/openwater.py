@@ -261,26 +261,30 @@ def wake_matrix(model: OpenWaterModel, wake_nodes, near_wake):
 
 
 def _flow(model, body, panels, w, advance_ratio, conditions, *, kutta, tolerance,
-          max_iterations):
+          max_iterations, dissipation=solver.KUTTA_DISSIPATION):
     prop = model.propeller
     n, d = conditions.shaft_speed_rps, prop.diameter_m
     va = advance_ratio * n * d
     inflow = inflow_velocity(panels.centroids, va, n, model.mesh.rotation)
     return solver.solve_flow(body, model.matrices, model.factors, inflow, w,
                              density=conditions.density_kg_m3, kutta=kutta,
-                             tolerance=tolerance, max_iterations=max_iterations)
+                             tolerance=tolerance, max_iterations=max_iterations,
+                             dissipation=dissipation)
 
 
 def flow_for_wake_matrix(model: OpenWaterModel, body, w, advance_ratio,
-                         conditions: OpenWaterConditions, *, kutta, tolerance, max_iterations):
+                         conditions: OpenWaterConditions, *, kutta, tolerance, max_iterations,
+                         dissipation=solver.KUTTA_DISSIPATION):
     """The flow (potential, wake jumps, velocity, pressure) for a given wake matrix ``w``. The
     wake enters the solve only through W (docs/bem.md, one factorisation for all J), so W is
     the whole dependence of the flow on the sheet's shape: ``body`` (``bem_body``) gives the
     blade and hub patches, whose panels carry the inflow and the pressures (so it must be
     built from the same mesh as ``model`` where the geometry is differentiated); its wake
-    nodes are not read."""
+    nodes are not read. ``dissipation``: the pressure Kutta's radial dissipation weight
+    (``solver.kutta_dissipation``; 0 turns it off)."""
     return _flow(model, body, solver.body_panels(body), w, advance_ratio, conditions,
-                 kutta=kutta, tolerance=tolerance, max_iterations=max_iterations)
+                 kutta=kutta, tolerance=tolerance, max_iterations=max_iterations,
+                 dissipation=dissipation)
 
 
 def flow_and_forces(model: OpenWaterModel, body, w, advance_ratio,

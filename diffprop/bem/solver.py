@@ -336,6 +336,18 @@ def kutta_dissipation(jump, reference, weight):
     return -weight * penalty
 
 
+def odd_even_content(jump, r_R, outer: float = 0.95):
+    """Odd-even (sawtooth) content of a radial distribution, the mode that
+    :func:`kutta_dissipation` damps: max over the strips inside r/R = ``outer`` of
+    |G_(j-1) - 2 G_j + G_(j+1)| / 4, over max |G| (the tip's own curvature left out). A
+    smooth DTMB 4119 circulation gives 3e-3 to 4e-3 at 24 strips and 5e-4 to 1e-3 at 48-96
+    (linear Kutta); the undamped pressure Kutta gave 5e-3 at 64 strips and about 1 at 80."""
+    g = jnp.asarray(jump)
+    alternating = jnp.abs(g[:-2] - 2.0 * g[1:-1] + g[2:]) / 4.0
+    inner = jnp.asarray(r_R)[1:-1] < outer
+    return jnp.max(jnp.where(inner, alternating, 0.0)) / jnp.max(jnp.abs(g))
+
+
 def solve_flow(
     body: BemBody,
     matrices: BodyMatrices,
@@ -410,16 +422,20 @@ def solve_flow(
 
     n_pressure = anchor + 1 if k_tip else mc      # strips that carry equal pressure
     reference = jnp.max(jnp.abs(jump_linear)) + 1e-30
+    weight = (dissipation * (n_pressure / KUTTA_DISSIPATION_STRIPS) ** 2
+              if kutta != "linear" and n_pressure >= 3 else 0.0)
+
+    def te_pressure_jump(p):
+        p_face, p_back = te_pressures(p)
+        return (p_back - p_face)[:n_pressure] / scale[:n_pressure]
 
     def residual(jump):
         phi = phi_b + influence_w @ jump
         _, p = _surface_flow(body, panels, phi, inflow, density)
-        p_face, p_back = te_pressures(p)
-        pressure_jump = (p_back - p_face)[:n_pressure] / scale[:n_pressure]
-        if dissipation and kutta != "linear" and n_pressure >= 3:
+        pressure_jump = te_pressure_jump(p)
+        if weight:
             pressure_jump = pressure_jump + kutta_dissipation(
-                (jump - jump_linear)[:n_pressure], reference,
-                dissipation * (n_pressure / KUTTA_DISSIPATION_STRIPS) ** 2)
+                (jump - jump_linear)[:n_pressure], reference, weight)
         if not k_tip:
             return pressure_jump
         closure = (jump[anchor + 1:] - ratio * jump[anchor]) / (jnp.max(jnp.abs(jump)) + 1e-30)
@@ -440,8 +456,7 @@ def solve_flow(
     if kutta != "linear":
         # what is left of the pressure jump itself (the iteration's residual also holds the
         # dissipation, which is what it drove below the tolerance)
-        p_face, p_back = te_pressures(p)
-        res = jnp.max(jnp.abs((p_back - p_face)[:n_pressure] / scale[:n_pressure]))
+        res = jnp.max(jnp.abs(te_pressure_jump(p)))
     return FlowSolution(phi, jump, sigma, vel, inflow, p, res, iters, converged)
 
 
