@@ -66,7 +66,7 @@ def test_pressure_kutta_removes_the_trailing_edge_jump(dtmb, coarse_model):
     the Newton pressure-Kutta iteration removes it: to 1e-10 of the local dynamic pressure
     without the radial dissipation (``dissipation=0``), and to within that dissipation with
     it (measured 7.3e-3 on this 8-strip mesh, where the dissipation is largest relative to
-    the solution; 4e-3 on the default mesh, docs/bem.md "Radial convergence"), against
+    the solution; at most 2.3e-3 on the default mesh, docs/bem.md "Radial convergence"), against
     0.14 left by the linear form here."""
     _, owc = dtmb
     lin = ow.solve_point(coarse_model, 0.833, owc.conditions,
