@@ -1,10 +1,16 @@
 """Benchmark of design gradients through the whole BEM (issue 5).
 
     python benchmarks/gradients.py [--quick] [--json FILE] [--panels NC,MC [--no-fd]]
-        [--breakdown] [--passes] [--closure]
+        [--wake aligned|undisturbed|both] [--breakdown] [--passes] [--closure]
 
 At the default mesh (``--quick``: a 10 x 8 coarse mesh), pressure Kutta, for the design
-space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in one run:
+space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in one run.
+The wake pitch (``--wake``): by default both, the aligned wake first, since that is the
+default evaluation (``SolverSettings()``, the case files, ``diffprop sensitivity``); the
+top-level keys below are for it, and the key ``undisturbed`` holds the same timings for
+the wake pitch fixed at the undisturbed inflow (one solve, no fixed point), at the same
+design in the same run. ``--quick`` times the undisturbed wake alone (the aligned one's
+compile takes it past a few minutes).
 
 * ``forward_seconds``: one evaluation of eta (compiled; compile excluded);
 * ``gradient_seconds``: reverse-mode gradient of eta w.r.t. all n variables,
@@ -20,7 +26,8 @@ space pitch/skew/chord/camber (5 control points each; --quick: 3), measured in o
   the cost of a two-sided check; n + 1 for one-sided) over the gradient time;
 * ``max_rel_error``: per-variable AD vs central FD (step ``--fd-step`` of each bound width,
   default 1e-3, at a seeded random admissible design);
-* ``peak_rss_mb``.
+* ``peak_rss_mb``: the process' peak after the headline wake's gradients;
+  ``peak_rss_mb_all`` after the other wake's too.
 
 ``--closure`` adds ``gradient_closure_seconds`` and ``gradient_closure_compile_seconds``:
 the same gradient jitted as a closure over ``f`` (``jax.jit(jax.grad(lambda x:
@@ -48,6 +55,7 @@ gradient, where its forward runs anyway for the solve.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import resource
 import time
 import warnings
@@ -73,7 +81,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json", default=None, metavar="FILE")
-    ap.add_argument("--wake", default="undisturbed", choices=("aligned", "undisturbed"))
+    ap.add_argument("--wake", default=None, choices=("aligned", "undisturbed", "both"),
+                    help="wake pitch of the evaluation (default: both, aligned first, the "
+                         "default evaluation; --quick: undisturbed)")
     ap.add_argument("--panels", default=None, metavar="NC,MC",
                     help="blade panels (chordwise per side, radial) instead of the preset")
     ap.add_argument("--no-fd", action="store_true", help="skip the finite differences")
@@ -98,29 +108,22 @@ def main(argv=None) -> int:
     if args.panels:
         nc, mc = (int(v) for v in args.panels.split(","))
         mesh = mesh.replace(chordwise_panels=nc, radial_panels=mc)
-    settings = ow.SolverSettings(kutta="pressure", wake_pitch=args.wake)
+    wake = args.wake or ("undisturbed" if args.quick else "both")
+    wakes = ("aligned", "undisturbed") if wake == "both" else (wake,)
     lo, hi = bounds(space)
     # a seeded random admissible design (the base design is checked in
     # tests/test_design_gradients.py)
     x = jnp.asarray(lo + (hi - lo) * np.random.default_rng(7).uniform(0.3, 0.7, lo.size))
-    t = time.perf_counter()
     conditions = ow.OpenWaterConditions(reynolds_07R=1e6)
-    f = open_water_function(space, J_DESIGN, mesh_options=mesh, settings=settings, x_ref=x,
-                            conditions=conditions)
-    setup_s = time.perf_counter() - t
-    eta = lambda x: f(x)["eta"]     # f calls one jitted program: the forward is compiled
-    # the gradient compiled as one program too, as an optimisation loop would use it, with f
-    # (a pytree) as its argument; the un-jitted jax.grad (two programs, residuals handed
-    # between them, partial evaluation and transposition in Python on every call) is
-    # reported beside it
-    grad_f = jax.jit(jax.grad(lambda f, x: f(x)["eta"], argnums=1))
-    grad = lambda x: grad_f(f, x)
-
-    # the forward and the gradient called in alternation, so both see the same box load
-    timed, rounds = interleaved_best_of({"forward": eta, "gradient": grad}, x, repeats=REPEATS)
+    # the first wake is the headline (the default evaluation, aligned, unless --wake or
+    # --quick says otherwise); finite differences, the bare jax.grad, --closure,
+    # --breakdown and --passes are taken for it
+    settings = ow.SolverSettings(kutta="pressure", wake_pitch=wakes[0])
+    f, timed, rounds, setup_s = _time_gradient(space, x, mesh, settings, conditions)
     fwd_first, fwd = timed["forward"].first, timed["forward"].best
     grad_first, grad_s, g = timed["gradient"].first, timed["gradient"].best, timed["gradient"].out
     round_ratios = sorted(r["gradient"] / r["forward"] for r in rounds)
+    eta = lambda x: f(x)["eta"]     # f calls one jitted program: the forward is compiled
     grad_eager_s = best_of(jax.grad(eta), x, repeats=REPEATS).best
     closure = None
     if args.closure:
@@ -130,6 +133,7 @@ def main(argv=None) -> int:
                    "gradient_closure_max_difference": float(np.max(np.abs(
                        np.asarray(timing.out) - np.asarray(g))))}
     g = np.asarray(g)
+    peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
     n = x.size
     fd_s, max_rel = float("nan"), float("nan")
@@ -145,13 +149,25 @@ def main(argv=None) -> int:
         max_rel = float((np.abs(g - fd) / np.maximum(np.abs(fd), 1e-3 * scale)).max())
     breakdown = _breakdown(space, x, mesh, settings, conditions) if args.breakdown else None
     passes = _passes(space, x, mesh, settings, conditions) if args.passes else None
+    others = {}
+    for other in wakes[1:]:   # the same design and mesh, the other wake pitch, in this run
+        other_settings = dataclasses.replace(settings, wake_pitch=other)
+        _, t2, r2, _ = _time_gradient(space, x, mesh, other_settings, conditions)
+        ratios = sorted(r["gradient"] / r["forward"] for r in r2)
+        others[other] = {"forward_seconds": t2["forward"].best,
+                        "gradient_seconds": t2["gradient"].best,
+                        "grad_over_forward": t2["gradient"].best / t2["forward"].best,
+                        "grad_over_forward_rounds_min": ratios[0],
+                        "grad_over_forward_rounds_median": float(np.median(ratios)),
+                        "grad_over_forward_rounds_max": ratios[-1],
+                        "gradient_compile_seconds": t2["gradient"].first - t2["gradient"].best}
     counts = mesh_stats(build_mesh(prop, ow.resolve_options(prop, mesh)))
     key_panels = counts["blade_panels_per_blade"] + counts["hub_panels_per_sector"]
     out = {
         "mesh": f"{mesh.chordwise_panels}x{mesh.radial_panels}"
                 + (" (coarse)" if args.quick and not args.panels else ""),
         "key_panels": int(key_panels), "variables": int(n),
-        "wake_pitch": args.wake, "setup_seconds": setup_s,
+        "wake_pitch": wakes[0], "setup_seconds": setup_s,
         "forward_compile_seconds": fwd_first - fwd, "gradient_compile_seconds": grad_first - grad_s,
         "timing": f"best of {REPEATS} calls (forward and gradient: rounds in alternation)",
         "forward_seconds": fwd, "gradient_seconds": grad_s,
@@ -161,8 +177,11 @@ def main(argv=None) -> int:
         "gradient_unjitted_seconds": grad_eager_s, "unjitted_grad_over_forward": grad_eager_s / fwd,
         "fd_seconds": fd_s, "fd_over_ad": fd_s / grad_s,
         "fd_step": args.fd_step, "max_rel_error": max_rel,
-        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "peak_rss_mb": peak_rss_mb,
     }
+    out.update(others)
+    if others:   # the process' peak after the other wake's gradient too
+        out["peak_rss_mb_all"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     if closure:
         out.update(closure)
     if breakdown:
@@ -171,6 +190,26 @@ def main(argv=None) -> int:
         out["pass_seconds"] = passes
     report(out, args.json)
     return 0
+
+
+def _time_gradient(space, x, mesh, settings, conditions):
+    """The evaluation ``f`` of eta at ``x`` and its forward and jitted reverse-mode gradient
+    timed in alternation (``REPEATS`` rounds, compile excluded): (f, timings, rounds,
+    setup seconds)."""
+    t = time.perf_counter()
+    f = open_water_function(space, J_DESIGN, mesh_options=mesh, settings=settings, x_ref=x,
+                            conditions=conditions)
+    setup_s = time.perf_counter() - t
+    eta = lambda x: f(x)["eta"]     # f calls one jitted program: the forward is compiled
+    # the gradient compiled as one program too, as an optimisation loop would use it, with f
+    # (a pytree) as its argument; the un-jitted jax.grad (two programs, residuals handed
+    # between them, partial evaluation and transposition in Python on every call) is
+    # reported beside it by the caller
+    grad_f = jax.jit(jax.grad(lambda f, x: f(x)["eta"], argnums=1))
+    grad = lambda x: grad_f(f, x)
+    # the forward and the gradient called in alternation, so both see the same box load
+    timed, rounds = interleaved_best_of({"forward": eta, "gradient": grad}, x, repeats=REPEATS)
+    return f, timed, rounds, setup_s
 
 
 def _reference(space, x, mesh, settings, conditions):
