@@ -24,8 +24,11 @@ compile takes it past a few minutes).
   and transposition in Python on every call);
 * ``fd_over_ad``: the time of central finite differences of all variables (2 n evaluations,
   the cost of a two-sided check; n + 1 for one-sided) over the gradient time;
-* ``max_rel_error``: per-variable AD vs central FD (step ``--fd-step`` of each bound width,
-  default 1e-3, at a seeded random admissible design);
+* ``max_rel_error``: per-variable AD vs FD at a seeded random admissible design, the FD
+  Richardson-extrapolated from central differences at the steps h and h / 2 (h =
+  ``--fd-step`` of each bound width, default 1e-3), which removes their O(h^2) truncation;
+  ``max_rel_error_central``: the same against the central differences at h alone (the
+  truncation shows there);
 * ``peak_rss_mb``: the process' peak after the headline wake's gradients;
   ``peak_rss_mb_all`` after the other wake's too.
 
@@ -136,23 +139,23 @@ def main(argv=None) -> int:
     peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
     n = x.size
-    fd_s, max_rel = float("nan"), float("nan")
+    fd_s, max_rel, max_rel_central = float("nan"), float("nan"), float("nan")
     if not args.no_fd:
         t = time.perf_counter()
-        fd = np.zeros(n)
-        for i in range(n):
-            h = args.fd_step * (hi[i] - lo[i])   # step choice: docs/design.md
-            e = jnp.zeros(n).at[i].set(h)
-            fd[i] = (float(eta(x + e)) - float(eta(x - e))) / (2 * h)
-        fd_s = time.perf_counter() - t
-        scale = np.max(np.abs(fd))
-        max_rel = float((np.abs(g - fd) / np.maximum(np.abs(fd), 1e-3 * scale)).max())
+        fd = _central_differences(eta, x, lo, hi, args.fd_step)
+        fd_s = time.perf_counter() - t     # the cost of the check: 2 n evaluations
+        max_rel_central = _max_rel(g, fd)
+        # Richardson's extrapolation of the central differences at h and h / 2,
+        # (4 D(h/2) - D(h)) / 3, removes their O(h^2) truncation, which dominates the
+        # plain difference at h = 1e-3 of the bound width (docs/design.md)
+        fd_half = _central_differences(eta, x, lo, hi, args.fd_step / 2)
+        max_rel = _max_rel(g, (4.0 * fd_half - fd) / 3.0)
     breakdown = _breakdown(space, x, mesh, settings, conditions) if args.breakdown else None
     passes = _passes(space, x, mesh, settings, conditions) if args.passes else None
     others = {}
     for other in wakes[1:]:   # the same design and mesh, the other wake pitch, in this run
         other_settings = dataclasses.replace(settings, wake_pitch=other)
-        _, t2, r2, _ = _time_gradient(space, x, mesh, other_settings, conditions)
+        f2, t2, r2, _ = _time_gradient(space, x, mesh, other_settings, conditions)
         ratios = sorted(r["gradient"] / r["forward"] for r in r2)
         others[other] = {"forward_seconds": t2["forward"].best,
                         "gradient_seconds": t2["gradient"].best,
@@ -161,6 +164,13 @@ def main(argv=None) -> int:
                         "grad_over_forward_rounds_median": float(np.median(ratios)),
                         "grad_over_forward_rounds_max": ratios[-1],
                         "gradient_compile_seconds": t2["gradient"].first - t2["gradient"].best}
+        if not args.no_fd:   # the same Richardson-extrapolated check for this wake
+            eta2 = lambda x, f2=f2: f2(x)["eta"]
+            d_h = _central_differences(eta2, x, lo, hi, args.fd_step)
+            d_h2 = _central_differences(eta2, x, lo, hi, args.fd_step / 2)
+            others[other]["max_rel_error"] = _max_rel(t2["gradient"].out,
+                                                      (4.0 * d_h2 - d_h) / 3.0)
+            others[other]["max_rel_error_central"] = _max_rel(t2["gradient"].out, d_h)
     counts = mesh_stats(build_mesh(prop, ow.resolve_options(prop, mesh)))
     key_panels = counts["blade_panels_per_blade"] + counts["hub_panels_per_sector"]
     out = {
@@ -177,6 +187,7 @@ def main(argv=None) -> int:
         "gradient_unjitted_seconds": grad_eager_s, "unjitted_grad_over_forward": grad_eager_s / fwd,
         "fd_seconds": fd_s, "fd_over_ad": fd_s / grad_s,
         "fd_step": args.fd_step, "max_rel_error": max_rel,
+        "max_rel_error_central": max_rel_central,
         "peak_rss_mb": peak_rss_mb,
     }
     out.update(others)
@@ -190,6 +201,24 @@ def main(argv=None) -> int:
         out["pass_seconds"] = passes
     report(out, args.json)
     return 0
+
+
+def _central_differences(fn, x, lo, hi, step):
+    """Central differences of the scalar ``fn`` in each variable, the step ``step`` of that
+    variable's bound width (step choice: docs/design.md)."""
+    fd = np.zeros(x.size)
+    for i in range(x.size):
+        h = step * (hi[i] - lo[i])
+        e = jnp.zeros(x.size).at[i].set(h)
+        fd[i] = (float(fn(x + e)) - float(fn(x - e))) / (2 * h)
+    return fd
+
+
+def _max_rel(g, fd):
+    """Largest per-variable |AD - FD| / |FD|, the denominator floored at 1e-3 of the
+    largest |FD| (variables the output hardly depends on)."""
+    g, fd = np.asarray(g), np.asarray(fd)
+    return float((np.abs(g - fd) / np.maximum(np.abs(fd), 1e-3 * np.max(np.abs(fd)))).max())
 
 
 def _time_gradient(space, x, mesh, settings, conditions):
