@@ -22,8 +22,12 @@ compile takes it past a few minutes).
 * ``gradient_unjitted_seconds``, ``unjitted_grad_over_forward``: the same with a bare
   ``jax.grad(eta)`` (the forward and reverse parts as two programs, with partial evaluation
   and transposition in Python on every call);
-* ``fd_over_ad``: the time of central finite differences of all variables (2 n evaluations,
-  the cost of a two-sided check; n + 1 for one-sided) over the gradient time;
+* ``fd_over_ad``: the speed-up over finite differences of all variables as the issue
+  defines it, n + 1 evaluations (one-sided differences) over the gradient time, the
+  evaluations' time taken from the timed central-difference loop (``fd_seconds``, 2 n
+  evaluations at the step h) as ``fd_seconds (n + 1) / (2 n)``; ``fd_central_over_ad``:
+  the 2 n central differences themselves over the gradient time (the cost of a two-sided
+  check);
 * ``max_rel_error``: per-variable AD vs FD at a seeded random admissible design, the FD
   Richardson-extrapolated from central differences at the steps h and h / 2 (h =
   ``--fd-step`` of each bound width, default 1e-3), which removes their O(h^2) truncation;
@@ -185,7 +189,8 @@ def main(argv=None) -> int:
         "grad_over_forward_rounds": f"{round_ratios[0]:.2f} .. {round_ratios[-1]:.2f}, "
                                     f"median {float(np.median(round_ratios)):.2f}",
         "gradient_unjitted_seconds": grad_eager_s, "unjitted_grad_over_forward": grad_eager_s / fwd,
-        "fd_seconds": fd_s, "fd_over_ad": fd_s / grad_s,
+        "fd_seconds": fd_s, "fd_over_ad": fd_s * (n + 1) / (2 * n) / grad_s,
+        "fd_central_over_ad": fd_s / grad_s,
         "fd_step": args.fd_step, "max_rel_error": max_rel,
         "max_rel_error_central": max_rel_central,
         "peak_rss_mb": peak_rss_mb,
