@@ -129,7 +129,7 @@ def main(argv=None) -> int:
     f, timed, rounds, setup_s = _time_gradient(space, x, mesh, settings, conditions)
     fwd_first, fwd = timed["forward"].first, timed["forward"].best
     grad_first, grad_s, g = timed["gradient"].first, timed["gradient"].best, timed["gradient"].out
-    round_ratios = sorted(r["gradient"] / r["forward"] for r in rounds)
+    ratio_min, ratio_median, ratio_max = _round_ratios(rounds)
     eta = lambda x: f(x)["eta"]     # f calls one jitted program: the forward is compiled
     grad_eager_s = best_of(jax.grad(eta), x, repeats=REPEATS).best
     closure = None
@@ -143,38 +143,29 @@ def main(argv=None) -> int:
     peak_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
     n = x.size
-    fd_s, max_rel, max_rel_central = float("nan"), float("nan"), float("nan")
-    if not args.no_fd:
-        t = time.perf_counter()
-        fd = _central_differences(eta, x, lo, hi, args.fd_step)
-        fd_s = time.perf_counter() - t     # the cost of the check: 2 n evaluations
-        max_rel_central = _max_rel(g, fd)
-        # Richardson's extrapolation of the central differences at h and h / 2,
-        # (4 D(h/2) - D(h)) / 3, removes their O(h^2) truncation, which dominates the
-        # plain difference at h = 1e-3 of the bound width (docs/design.md)
-        fd_half = _central_differences(eta, x, lo, hi, args.fd_step / 2)
-        max_rel = _max_rel(g, (4.0 * fd_half - fd) / 3.0)
+    check = ({"fd_seconds": float("nan"), "max_rel_error": float("nan"),
+              "max_rel_error_central": float("nan")} if args.no_fd
+             else _fd_check(eta, g, x, lo, hi, args.fd_step))
+    fd_s = check["fd_seconds"]
     breakdown = _breakdown(space, x, mesh, settings, conditions) if args.breakdown else None
     passes = _passes(space, x, mesh, settings, conditions) if args.passes else None
     others = {}
     for other in wakes[1:]:   # the same design and mesh, the other wake pitch, in this run
         other_settings = dataclasses.replace(settings, wake_pitch=other)
         f2, t2, r2, _ = _time_gradient(space, x, mesh, other_settings, conditions)
-        ratios = sorted(r["gradient"] / r["forward"] for r in r2)
+        lo2, med2, hi2 = _round_ratios(r2)
         others[other] = {"forward_seconds": t2["forward"].best,
-                        "gradient_seconds": t2["gradient"].best,
-                        "grad_over_forward": t2["gradient"].best / t2["forward"].best,
-                        "grad_over_forward_rounds_min": ratios[0],
-                        "grad_over_forward_rounds_median": float(np.median(ratios)),
-                        "grad_over_forward_rounds_max": ratios[-1],
-                        "gradient_compile_seconds": t2["gradient"].first - t2["gradient"].best}
-        if not args.no_fd:   # the same Richardson-extrapolated check for this wake
-            eta2 = lambda x, f2=f2: f2(x)["eta"]
-            d_h = _central_differences(eta2, x, lo, hi, args.fd_step)
-            d_h2 = _central_differences(eta2, x, lo, hi, args.fd_step / 2)
-            others[other]["max_rel_error"] = _max_rel(t2["gradient"].out,
-                                                      (4.0 * d_h2 - d_h) / 3.0)
-            others[other]["max_rel_error_central"] = _max_rel(t2["gradient"].out, d_h)
+                         "gradient_seconds": t2["gradient"].best,
+                         "grad_over_forward": t2["gradient"].best / t2["forward"].best,
+                         "grad_over_forward_rounds_min": lo2,
+                         "grad_over_forward_rounds_median": med2,
+                         "grad_over_forward_rounds_max": hi2,
+                         "gradient_compile_seconds": t2["gradient"].first - t2["gradient"].best}
+        if not args.no_fd:   # the same check for this wake (its timing is not reported)
+            result = _fd_check(lambda x, f2=f2: f2(x)["eta"], t2["gradient"].out, x, lo, hi,
+                               args.fd_step)
+            others[other].update(max_rel_error=result["max_rel_error"],
+                                 max_rel_error_central=result["max_rel_error_central"])
     counts = mesh_stats(build_mesh(prop, ow.resolve_options(prop, mesh)))
     key_panels = counts["blade_panels_per_blade"] + counts["hub_panels_per_sector"]
     out = {
@@ -186,13 +177,13 @@ def main(argv=None) -> int:
         "timing": f"best of {REPEATS} calls (forward and gradient: rounds in alternation)",
         "forward_seconds": fwd, "gradient_seconds": grad_s,
         "grad_over_forward": grad_s / fwd,
-        "grad_over_forward_rounds": f"{round_ratios[0]:.2f} .. {round_ratios[-1]:.2f}, "
-                                    f"median {float(np.median(round_ratios)):.2f}",
+        "grad_over_forward_rounds": f"{ratio_min:.2f} .. {ratio_max:.2f}, "
+                                    f"median {ratio_median:.2f}",
         "gradient_unjitted_seconds": grad_eager_s, "unjitted_grad_over_forward": grad_eager_s / fwd,
         "fd_seconds": fd_s, "fd_over_ad": fd_s * (n + 1) / (2 * n) / grad_s,
         "fd_central_over_ad": fd_s / grad_s,
-        "fd_step": args.fd_step, "max_rel_error": max_rel,
-        "max_rel_error_central": max_rel_central,
+        "fd_step": args.fd_step, "max_rel_error": check["max_rel_error"],
+        "max_rel_error_central": check["max_rel_error_central"],
         "peak_rss_mb": peak_rss_mb,
     }
     out.update(others)
@@ -217,6 +208,26 @@ def _central_differences(fn, x, lo, hi, step):
         e = jnp.zeros(x.size).at[i].set(h)
         fd[i] = (float(fn(x + e)) - float(fn(x - e))) / (2 * h)
     return fd
+
+
+def _fd_check(fn, g, x, lo, hi, step):
+    """AD gradient ``g`` of ``fn`` against finite differences: ``fd_seconds`` (the 2 n
+    central differences at the step h = ``step`` of each bound width, timed),
+    ``max_rel_error`` against their Richardson extrapolation with the step h / 2,
+    (4 D(h/2) - D(h)) / 3, which removes the O(h^2) truncation that dominates the plain
+    difference at h = 1e-3 (docs/design.md), and ``max_rel_error_central`` against D(h)."""
+    t = time.perf_counter()
+    d_h = _central_differences(fn, x, lo, hi, step)
+    fd_seconds = time.perf_counter() - t
+    d_h2 = _central_differences(fn, x, lo, hi, step / 2)
+    return {"fd_seconds": fd_seconds, "max_rel_error": _max_rel(g, (4.0 * d_h2 - d_h) / 3.0),
+            "max_rel_error_central": _max_rel(g, d_h)}
+
+
+def _round_ratios(rounds):
+    """(min, median, max) over the timed rounds of gradient / forward within each round."""
+    ratios = [r["gradient"] / r["forward"] for r in rounds]
+    return float(np.min(ratios)), float(np.median(ratios)), float(np.max(ratios))
 
 
 def _max_rel(g, fd):
