@@ -184,43 +184,36 @@ def strip_drag(centroids, velocity, chord, v_ref, nu, transition="michel", edge=
     return cd, tuple(xtr), tuple(sep)
 
 
-def friction_forces(panels, velocity, vr_panel, factor_panel, mask, rotation, blades,
-                    density, n, d):
-    """KT, KQ of the friction tractions 0.5 rho V_R^2 factor V/|V| (diffprop.bem.forces)."""
-    speed = np.linalg.norm(velocity, axis=1)
-    tau = (0.5 * density * vr_panel**2 * factor_panel * mask)[:, None] * velocity / speed[:, None]
-    f = tau * panels["areas"][:, None]
-    m = np.cross(panels["centroids"], f)
-    return (-blades * f[:, 0].sum() / (density * n**2 * d**4),
-            rotation * blades * m[:, 0].sum() / (density * n**2 * d**5))
+def force_coefficients(force, centroids, rotation, blades, conditions, d):
+    """KT = T / (rho n^2 D^4) and KQ = Q / (rho n^2 D^5) of panel forces (P, 3) on the key
+    blade, all Z blades, with diffprop.bem.forces' signs (T = -F_x, Q = rotation M_x)."""
+    rho, n = conditions.density_kg_m3, conditions.shaft_speed_rps
+    moment = np.cross(centroids, force)
+    return (float(-blades * force[:, 0].sum() / (rho * n**2 * d**4)),
+            float(rotation * blades * moment[:, 0].sum() / (rho * n**2 * d**5)))
 
 
-def leading_edge_force(centroids, pressure, normals, areas, rotation, blades, conditions, d,
-                       fraction=0.01):
-    """KT and 10 KQ of the pressure force -p n dS on the key blade's panels within
-    ``fraction`` of each section's half perimeter (arc length along the centroid row) of the
-    leading edge, all Z blades (the leading-edge suction's share of the forces)."""
+def leading_edge_mask(centroids, fraction):
+    """Mask (K, M) of the panels within ``fraction`` of each section's half perimeter (arc
+    length along the centroid row, rows ordered TE -> LE -> TE) of the leading edge."""
     nk = centroids.shape[0]
     arc = np.concatenate([np.zeros((1, centroids.shape[1])),
                           np.cumsum(np.linalg.norm(np.diff(centroids, axis=0), axis=2), 0)])
     s_le = 0.5 * (arc[nk // 2 - 1] + arc[nk // 2])
-    near = (np.abs(arc - s_le) < fraction * arc[-1] / 2).reshape(-1)
-    f = -(pressure * near * areas)[:, None] * normals
-    m = np.cross(centroids.reshape(-1, 3), f)
-    rho, n = conditions.density_kg_m3, conditions.shaft_speed_rps
-    return {"KT": float(-blades * f[:, 0].sum() / (rho * n**2 * d**4)),
-            "10KQ": float(10 * rotation * blades * m[:, 0].sum() / (rho * n**2 * d**5))}
+    return np.abs(arc - s_le) < fraction * arc[-1] / 2
 
 
-def check_point(model, point, conditions):
-    """The friction line's and the strip boundary layer's KT, KQ at one solved point."""
+def check_point(model, point, conditions, leading_edge=0.01):
+    """The friction line's and the strip boundary layer's KT, KQ at one solved point, and
+    the pressure force within ``leading_edge`` of the chord of the leading edge."""
     prop, mesh = model.propeller, model.mesh
-    j = float(point.advance_ratio)
+    j, d = float(point.advance_ratio), float(prop.diameter_m)
     panels = solver.body_panels(ow.bem_body(mesh, point.wake_nodes))
     blade = np.asarray(mesh.blade_nodes)
     nk, mc = blade.shape[0] - 1, blade.shape[1] - 1
     nbl = nk * mc
-    pan = {"areas": np.asarray(panels.areas)[:nbl], "centroids": np.asarray(panels.centroids)[:nbl]}
+    areas = np.asarray(panels.areas)[:nbl]
+    centroids = np.asarray(panels.centroids)[:nbl]
     vel = np.asarray(point.flow.velocity)[:nbl]
     vr = np.asarray(ow.section_speed(model, j, conditions))
     re = np.asarray(ow.section_reynolds(model, j, conditions, vr))
@@ -228,39 +221,44 @@ def check_point(model, point, conditions):
     nu = vr * chord / re
     line = np.asarray(strip_friction_coefficient(re)
                       * section_form_factor(model.strips.thickness_ratio))   # per side
-    args = (pan, vel, np.tile(vr, nk), None, np.ones(nbl), mesh.rotation, prop.blades,
-            conditions.density_kg_m3, conditions.shaft_speed_rps, float(prop.diameter_m))
+    unit = vel / np.linalg.norm(vel, axis=1)[:, None]
+
+    def friction(per_side):
+        """KT, KQ of the tractions 0.5 rho V_R^2 C V/|V|, C per strip (diffprop.bem.forces)."""
+        tau = 0.5 * conditions.density_kg_m3 * np.tile(vr**2 * per_side, nk)
+        return force_coefficients((tau * areas)[:, None] * unit, centroids, mesh.rotation,
+                                  prop.blades, conditions, d)
+
     forces = point.forces
     kt_i = float(forces.thrust_coefficient_inviscid)
     kq_i = float(forces.torque_coefficient_inviscid)
     out = {"J": j, "KT_inviscid": kt_i, "10KQ_inviscid": 10 * kq_i,
            "KT_ittc57": float(forces.thrust_coefficient),
            "10KQ_ittc57": 10 * float(forces.torque_coefficient)}
-    kt_line, kq_line = friction_forces(*args[:3], np.tile(line, nk), *args[4:])
-    out["line_check"] = abs(kt_i + kt_line - out["KT_ittc57"])
-    cen, v = pan["centroids"].reshape(nk, mc, 3), vel.reshape(nk, mc, 3)
-    out["leading_edge_1pc"] = leading_edge_force(
-        cen, np.asarray(point.flow.pressure)[:nbl], np.asarray(panels.normals)[:nbl],
-        pan["areas"], mesh.rotation, prop.blades, conditions, float(prop.diameter_m))
+    out["line_check"] = abs(kt_i + friction(line)[0] - out["KT_ittc57"])
+    cen, v = centroids.reshape(nk, mc, 3), vel.reshape(nk, mc, 3)
+    near = leading_edge_mask(cen, leading_edge).reshape(-1, 1)
+    pressure_force = (-(np.asarray(point.flow.pressure)[:nbl] * areas)[:, None]
+                      * np.asarray(panels.normals)[:nbl])
+    kt_le, kq_le = force_coefficients(pressure_force * near, centroids, mesh.rotation,
+                                      prop.blades, conditions, d)
+    out["leading_edge_1pc"] = {"KT": kt_le, "10KQ": 10 * kq_le}
     r_r = np.asarray(model.strips.radius_m) / float(prop.radius_m)
     for edge, mode in EDGES_MODES:
         rows = [strip_drag(cen[:, i], v[:, i], chord[i], vr[i], nu[i], mode, edge)
                 for i in range(mc)]
         cd = np.array([r[0] for r in rows])
-        ratio = np.where(np.isfinite(cd), cd / (2 * line), 1.0)
-        kt_f, kq_f = friction_forces(*args[:3], np.tile(line * ratio, nk), *args[4:])
+        kt_f, kq_f = friction(np.where(np.isfinite(cd), cd / 2, line))
         kt, kq = kt_i + kt_f, kq_i + kq_f
-        out[f"{mode}_{edge}"] = {"KT": kt, "10KQ": 10 * kq, "eta": j * kt / (2 * np.pi * kq),
-                     "strips_without_stagnation": int(np.sum(~np.isfinite(cd))),
-                     "strips_separated": int(sum(any(x is not None for x in r[2])
-                                                 for r in rows)),
-                     "earliest_separation": min([x for r in rows for x in r[2] if x is not None],
-                                                default=None),
-                     "strip": [{"r_R": float(r_r[i]), "CD_bl": float(cd[i]),
-                                "CD_line": float(2 * line[i]),
-                                "transition_face_back": [float(x) for x in rows[i][1]],
-                                "separation_face_back": list(rows[i][2])}
-                               for i in range(mc)]}
+        seps = [x for r in rows for x in r[2] if x is not None]
+        out[f"{mode}_{edge}"] = {
+            "KT": kt, "10KQ": 10 * kq, "eta": j * kt / (2 * np.pi * kq),
+            "strips_without_stagnation": int(np.sum(~np.isfinite(cd))),
+            "strips_separated": int(sum(any(x is not None for x in r[2]) for r in rows)),
+            "earliest_separation": min(seps, default=None),
+            "strip": [{"r_R": float(r_r[i]), "CD_bl": float(cd[i]), "CD_line": float(2 * line[i]),
+                       "transition_face_back": [float(x) for x in rows[i][1]],
+                       "separation_face_back": list(rows[i][2])} for i in range(mc)]}
     return out
 
 
