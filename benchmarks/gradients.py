@@ -18,7 +18,9 @@ compile takes it past a few minutes).
   the evaluation ``f`` is a pytree, so its pair lists are arguments of that program);
 * ``grad_over_forward``: their ratio (goal <= 3); the two are called in alternation,
   ``REPEATS`` rounds, each the best of its rounds; ``grad_over_forward_rounds`` gives the
-  range and median of the ratio within each round (the same box load for both);
+  range and median of the ratio within each round (the same box load for both), also as
+  numbers (``grad_over_forward_rounds_min``, ``_median``, ``_max``, as the key
+  ``undisturbed`` has them);
 * ``gradient_unjitted_seconds``, ``unjitted_grad_over_forward``: the same with a bare
   ``jax.grad(eta)`` (the forward and reverse parts as two programs, with partial evaluation
   and transposition in Python on every call);
@@ -127,9 +129,9 @@ def main(argv=None) -> int:
     # --breakdown and --passes are taken for it
     settings = ow.SolverSettings(kutta="pressure", wake_pitch=wakes[0])
     f, timed, rounds, setup_s = _time_gradient(space, x, mesh, settings, conditions)
-    fwd_first, fwd = timed["forward"].first, timed["forward"].best
-    grad_first, grad_s, g = timed["gradient"].first, timed["gradient"].best, timed["gradient"].out
-    ratio_min, ratio_median, ratio_max = _round_ratios(rounds)
+    headline = _wake_summary(timed, rounds)
+    fwd, grad_s = headline["forward_seconds"], headline["gradient_seconds"]
+    g = timed["gradient"].out
     eta = lambda x: f(x)["eta"]     # f calls one jitted program: the forward is compiled
     grad_eager_s = best_of(jax.grad(eta), x, repeats=REPEATS).best
     closure = None
@@ -153,14 +155,7 @@ def main(argv=None) -> int:
     for other in wakes[1:]:   # the same design and mesh, the other wake pitch, in this run
         other_settings = dataclasses.replace(settings, wake_pitch=other)
         f2, t2, r2, _ = _time_gradient(space, x, mesh, other_settings, conditions)
-        lo2, med2, hi2 = _round_ratios(r2)
-        others[other] = {"forward_seconds": t2["forward"].best,
-                         "gradient_seconds": t2["gradient"].best,
-                         "grad_over_forward": t2["gradient"].best / t2["forward"].best,
-                         "grad_over_forward_rounds_min": lo2,
-                         "grad_over_forward_rounds_median": med2,
-                         "grad_over_forward_rounds_max": hi2,
-                         "gradient_compile_seconds": t2["gradient"].first - t2["gradient"].best}
+        others[other] = _wake_summary(t2, r2)
         if not args.no_fd:   # the same check for this wake (its timing is not reported)
             result = _fd_check(lambda x, f2=f2: f2(x)["eta"], t2["gradient"].out, x, lo, hi,
                                args.fd_step)
@@ -173,12 +168,12 @@ def main(argv=None) -> int:
                 + (" (coarse)" if args.quick and not args.panels else ""),
         "key_panels": int(key_panels), "variables": int(n),
         "wake_pitch": wakes[0], "setup_seconds": setup_s,
-        "forward_compile_seconds": fwd_first - fwd, "gradient_compile_seconds": grad_first - grad_s,
+        "forward_compile_seconds": timed["forward"].first - fwd,
         "timing": f"best of {REPEATS} calls (forward and gradient: rounds in alternation)",
-        "forward_seconds": fwd, "gradient_seconds": grad_s,
-        "grad_over_forward": grad_s / fwd,
-        "grad_over_forward_rounds": f"{ratio_min:.2f} .. {ratio_max:.2f}, "
-                                    f"median {ratio_median:.2f}",
+        **headline,
+        "grad_over_forward_rounds": f"{headline['grad_over_forward_rounds_min']:.2f} .. "
+                                    f"{headline['grad_over_forward_rounds_max']:.2f}, median "
+                                    f"{headline['grad_over_forward_rounds_median']:.2f}",
         "gradient_unjitted_seconds": grad_eager_s, "unjitted_grad_over_forward": grad_eager_s / fwd,
         "fd_seconds": fd_s, "fd_over_ad": fd_s * (n + 1) / (2 * n) / grad_s,
         "fd_central_over_ad": fd_s / grad_s,
@@ -224,10 +219,17 @@ def _fd_check(fn, g, x, lo, hi, step):
             "max_rel_error_central": _max_rel(g, d_h)}
 
 
-def _round_ratios(rounds):
-    """(min, median, max) over the timed rounds of gradient / forward within each round."""
+def _wake_summary(timed, rounds):
+    """One wake's keys: best forward and gradient, their ratio, the gradient's compile time
+    and the ratio within each timed round (min, median, max)."""
+    fwd, grad = timed["forward"], timed["gradient"]
     ratios = [r["gradient"] / r["forward"] for r in rounds]
-    return float(np.min(ratios)), float(np.median(ratios)), float(np.max(ratios))
+    return {"forward_seconds": fwd.best, "gradient_seconds": grad.best,
+            "grad_over_forward": grad.best / fwd.best,
+            "gradient_compile_seconds": grad.first - grad.best,
+            "grad_over_forward_rounds_min": float(np.min(ratios)),
+            "grad_over_forward_rounds_median": float(np.median(ratios)),
+            "grad_over_forward_rounds_max": float(np.max(ratios))}
 
 
 def _max_rel(g, fd):

@@ -32,12 +32,13 @@ potential flow; a diagnostic, not a solver option):
 
 Each strip's friction traction (its direction along the local flow and its chordwise spread
 as the solver has them) is then scaled by C_D,BL / (2 C_F (1 + k)), and KT, KQ recomputed
-from the inviscid pressure forces plus that friction. Also printed: the pressure force
-within 1 % of the chord of the leading edge (the leading-edge suction's share).
+from the inviscid pressure forces plus that friction, by the solver's own
+``ow.point_forces(..., strip_friction=C_D / 2)``. Also printed: the pressure force within
+1 % of the chord of the leading edge (the leading-edge suction's share).
 
-scipy's ODE solver and pchip are used rather than hand-written steps; the method is cheap (a
-few ms per strip) and runs in numpy because it is a post-processing check, not part of the
-differentiated chain.
+scipy's cumulative trapezoid, ODE solver and pchip are used rather than hand-written steps;
+the method is cheap (a few ms per strip) and runs in numpy because it is a post-processing
+check, not part of the differentiated chain.
 """
 
 from __future__ import annotations
@@ -48,18 +49,25 @@ import sys
 
 import numpy as np
 from _report import load_openwater
-from scipy.integrate import solve_ivp
+from scipy.integrate import cumulative_trapezoid, solve_ivp
 from scipy.interpolate import PchipInterpolator
 
 import diffprop  # noqa: F401  (float64)
+from diffprop._pytree import replace as pytree_replace
 from diffprop.bem import openwater as ow
 from diffprop.bem import solver
-from diffprop.bem.forces import section_form_factor, strip_friction_coefficient
+from diffprop.bem.forces import section_friction
 from diffprop.io.mesh_case import mesh_options
 from diffprop.io.output import atomic_write_text
 
 H_SEPARATION = 2.4          # Head's method: turbulent separation at H of about 2.4 (White 6-8)
 H_TRANSITION = 1.4          # shape factor of a young turbulent layer
+
+
+def arc_length(points):
+    """Cumulative arc length along axis 0 of ``points`` (K, ..., 3), from 0."""
+    steps = np.linalg.norm(np.diff(points, axis=0), axis=-1)
+    return np.concatenate([np.zeros((1,) + steps.shape[1:]), np.cumsum(steps, axis=0)])
 
 
 def thwaites(s, ue, nu):
@@ -68,7 +76,7 @@ def thwaites(s, ue, nu):
     int ue^5 ds, with the stagnation value 0.075 nu / ue'(0) (Hiemenz flow in Thwaites' form).
     """
     s, ue = np.asarray(s, float), np.asarray(ue, float)
-    integral = np.concatenate([[0.0], np.cumsum(0.5 * (ue[1:]**5 + ue[:-1]**5) * np.diff(s))])
+    integral = cumulative_trapezoid(ue**5, s, initial=0.0)
     theta2 = np.empty_like(s)
     theta2[1:] = 0.45 * nu * integral[1:] / ue[1:]**6
     theta2[0] = 0.075 * nu / (ue[1] / s[1])
@@ -159,14 +167,13 @@ def strip_drag(centroids, velocity, chord, v_ref, nu, transition="michel", edge=
     surface velocities (K, 3), ordered round the section (trailing edge -> leading edge ->
     trailing edge). Returns C_D, the transition fractions (side before / after the
     stagnation point) and the turbulent separation positions (fractions, or None); NaN
-    where the row has no
-    stagnation point."""
+    where the row has no stagnation point."""
     k = centroids.shape[0]
     tangent = np.gradient(centroids, axis=0)
     tangent /= np.linalg.norm(tangent, axis=1)[:, None]
     along = np.sum(velocity * tangent, axis=1)
     speed = np.abs(along) if edge == "chordwise" else np.linalg.norm(velocity, axis=1)
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(centroids, axis=0), axis=1))])
+    arc = arc_length(centroids)
     changes = np.flatnonzero(along[:-1] * along[1:] <= 0)
     if changes.size == 0:
         return np.nan, (np.nan, np.nan), (None, None)
@@ -184,72 +191,55 @@ def strip_drag(centroids, velocity, chord, v_ref, nu, transition="michel", edge=
     return cd, tuple(xtr), tuple(sep)
 
 
-def force_coefficients(force, centroids, rotation, blades, conditions, d):
-    """KT = T / (rho n^2 D^4) and KQ = Q / (rho n^2 D^5) of panel forces (P, 3) on the key
-    blade, all Z blades, with diffprop.bem.forces' signs (T = -F_x, Q = rotation M_x)."""
-    rho, n = conditions.density_kg_m3, conditions.shaft_speed_rps
-    moment = np.cross(centroids, force)
-    return (float(-blades * force[:, 0].sum() / (rho * n**2 * d**4)),
-            float(rotation * blades * moment[:, 0].sum() / (rho * n**2 * d**5)))
-
-
 def leading_edge_mask(centroids, fraction):
     """Mask (K, M) of the panels within ``fraction`` of each section's half perimeter (arc
     length along the centroid row, rows ordered TE -> LE -> TE) of the leading edge."""
     nk = centroids.shape[0]
-    arc = np.concatenate([np.zeros((1, centroids.shape[1])),
-                          np.cumsum(np.linalg.norm(np.diff(centroids, axis=0), axis=2), 0)])
+    arc = arc_length(centroids)
     s_le = 0.5 * (arc[nk // 2 - 1] + arc[nk // 2])
     return np.abs(arc - s_le) < fraction * arc[-1] / 2
 
 
 def check_point(model, point, conditions, leading_edge=0.01):
     """The friction line's and the strip boundary layer's KT, KQ at one solved point, and
-    the pressure force within ``leading_edge`` of the chord of the leading edge."""
+    the pressure force within ``leading_edge`` of the chord of the leading edge; all forces
+    by the solver's own ``ow.point_forces``."""
     prop, mesh = model.propeller, model.mesh
-    j, d = float(point.advance_ratio), float(prop.diameter_m)
+    j = float(point.advance_ratio)
     panels = solver.body_panels(ow.bem_body(mesh, point.wake_nodes))
     blade = np.asarray(mesh.blade_nodes)
     nk, mc = blade.shape[0] - 1, blade.shape[1] - 1
     nbl = nk * mc
-    areas = np.asarray(panels.areas)[:nbl]
-    centroids = np.asarray(panels.centroids)[:nbl]
-    vel = np.asarray(point.flow.velocity)[:nbl]
     vr = np.asarray(ow.section_speed(model, j, conditions))
     re = np.asarray(ow.section_reynolds(model, j, conditions, vr))
     chord = np.asarray(model.strips.chord_m)
     nu = vr * chord / re
-    line = np.asarray(strip_friction_coefficient(re)
-                      * section_form_factor(model.strips.thickness_ratio))   # per side
-    unit = vel / np.linalg.norm(vel, axis=1)[:, None]
+    line = np.asarray(section_friction(re, model.strips.thickness_ratio,
+                                       conditions.friction_line))          # per side
 
-    def friction(per_side):
-        """KT, KQ of the tractions 0.5 rho V_R^2 C V/|V|, C per strip (diffprop.bem.forces)."""
-        tau = 0.5 * conditions.density_kg_m3 * np.tile(vr**2 * per_side, nk)
-        return force_coefficients((tau * areas)[:, None] * unit, centroids, mesh.rotation,
-                                  prop.blades, conditions, d)
+    def coefficients(flow, strip_friction=None, friction=True):
+        f = ow.point_forces(model, flow, panels, j, conditions, friction=friction,
+                            strip_friction=strip_friction)
+        return float(f.thrust_coefficient), float(f.torque_coefficient)
 
     forces = point.forces
-    kt_i = float(forces.thrust_coefficient_inviscid)
-    kq_i = float(forces.torque_coefficient_inviscid)
-    out = {"J": j, "KT_inviscid": kt_i, "10KQ_inviscid": 10 * kq_i,
+    out = {"J": j, "KT_inviscid": float(forces.thrust_coefficient_inviscid),
+           "10KQ_inviscid": 10 * float(forces.torque_coefficient_inviscid),
            "KT_ittc57": float(forces.thrust_coefficient),
            "10KQ_ittc57": 10 * float(forces.torque_coefficient)}
-    out["line_check"] = abs(kt_i + friction(line)[0] - out["KT_ittc57"])
-    cen, v = centroids.reshape(nk, mc, 3), vel.reshape(nk, mc, 3)
-    near = leading_edge_mask(cen, leading_edge).reshape(-1, 1)
-    pressure_force = (-(np.asarray(point.flow.pressure)[:nbl] * areas)[:, None]
-                      * np.asarray(panels.normals)[:nbl])
-    kt_le, kq_le = force_coefficients(pressure_force * near, centroids, mesh.rotation,
-                                      prop.blades, conditions, d)
+    cen = np.asarray(panels.centroids)[:nbl].reshape(nk, mc, 3)
+    v = np.asarray(point.flow.velocity)[:nbl].reshape(nk, mc, 3)
+    near = np.zeros(panels.areas.shape[0])
+    near[:nbl] = leading_edge_mask(cen, leading_edge).reshape(-1)
+    kt_le, kq_le = coefficients(pytree_replace(point.flow, pressure=point.flow.pressure * near),
+                                friction=False)
     out["leading_edge_1pc"] = {"KT": kt_le, "10KQ": 10 * kq_le}
     r_r = np.asarray(model.strips.radius_m) / float(prop.radius_m)
     for edge, mode in EDGES_MODES:
         rows = [strip_drag(cen[:, i], v[:, i], chord[i], vr[i], nu[i], mode, edge)
                 for i in range(mc)]
         cd = np.array([r[0] for r in rows])
-        kt_f, kq_f = friction(np.where(np.isfinite(cd), cd / 2, line))
-        kt, kq = kt_i + kt_f, kq_i + kq_f
+        kt, kq = coefficients(point.flow, np.where(np.isfinite(cd), cd / 2, line))
         seps = [x for r in rows for x in r[2] if x is not None]
         out[f"{mode}_{edge}"] = {
             "KT": kt, "10KQ": 10 * kq, "eta": j * kt / (2 * np.pi * kq),

@@ -337,7 +337,12 @@ def section_reynolds(model: OpenWaterModel, advance_ratio, conditions: OpenWater
     return vr * c / nu
 
 
-def point_forces(model, flow, panels, advance_ratio, conditions, *, friction=True):
+def point_forces(model, flow, panels, advance_ratio, conditions, *, friction=True,
+                 strip_friction=None):
+    """KT, KQ, eta (``forces.propeller_forces``) of the flow on ``panels``: the pressure and,
+    with ``friction``, the strips' shear stress 0.5 rho V_R^2 C_F (1 + k) along the local flow.
+    ``strip_friction`` (MC,) replaces the friction line's C_F (1 + k) per strip (one side;
+    e.g. a boundary-layer drag C_D / 2, benchmarks/strip_boundary_layer.py)."""
     prop = model.propeller
     nb = model.mesh.blade_nodes
     n_blade = (nb.shape[0] - 1) * (nb.shape[1] - 1)
@@ -345,8 +350,9 @@ def point_forces(model, flow, panels, advance_ratio, conditions, *, friction=Tru
     mask = (jnp.arange(n_total) < n_blade).astype(float)
     if friction:
         vr = section_speed(model, advance_ratio, conditions)
-        cf_k = section_friction(section_reynolds(model, advance_ratio, conditions, vr),
-                                model.strips.thickness_ratio, conditions.friction_line)
+        cf_k = (section_friction(section_reynolds(model, advance_ratio, conditions, vr),
+                                 model.strips.thickness_ratio, conditions.friction_line)
+                if strip_friction is None else jnp.asarray(strip_friction, float))
         cf_panel = jnp.concatenate([jnp.tile(cf_k, nb.shape[0] - 1),
                                     jnp.zeros(n_total - n_blade)])
         vr_panel = jnp.concatenate([jnp.tile(vr, nb.shape[0] - 1), jnp.zeros(n_total - n_blade)])
