@@ -1,13 +1,15 @@
 """What efficiency a lifting line allows at DTMB 4119's loading (docs/bem.md, torque gap).
 
-    python benchmarks/lifting_line_bound.py [--J 0.833] [--KT 0.150] [--reynolds 1e6]
-        [--circulation FILE.csv] [--strips 30] [--hub-image] [--json FILE]
+    python benchmarks/lifting_line_bound.py [--J 0.833] [--KT 0.150] [--KT-inviscid 0.1569]
+        [--eta 0.7102] [--reynolds 1e6] [--circulation FILE.csv] [--strips 16]
+        [--turns 40] [--per-turn 96] [--ultimate-wake] [--no-hub-image] [--json FILE]
 
 A moderately loaded lifting line, independent of the panel solver: Z straight radial bound
 vortices carrying Gamma(r), trailing vortices as helices of constant radius at the local
 hydrodynamic pitch angle beta_i (Lerbs 1952; Kerwin's lifting-line notes; the method of
 OpenProp, Epps & Kimball 2013), with induced velocities from the Biot-Savart law on the
-discretised helices (no induction-factor approximation). Per unit span, the
+discretised helices (no induction-factor approximation) and, by default, the hub as an image
+of each trailing vortex at r_h^2 / r. Per unit span, the
 Kutta-Joukowski force with a section drag D' = rho/2 V*^2 c C_D along the local flow:
 
     T' = rho Gamma (omega r - u_t) - D' sin(beta_i),
@@ -27,7 +29,8 @@ It reports, at the given J:
   lifting-line model) and with the friction drag on DTMB 4119's chords and thicknesses;
 * the measured circulation's shape (Jessup 1989, ``dtmb4119_circulation.csv``) and, with
   ``--circulation``, another one (e.g. the solver's ``circulation.csv``), each scaled to the
-  given KT, inviscid and with the friction.
+  given KT, inviscid and with the friction;
+* for each, with friction, the factor on C_D at which it gives the measured eta (``--eta``).
 
 The optimum with friction is the most efficient way to give that thrust with this section
 drag, so a measured efficiency above it says the model's drag is too high for the test.
