@@ -23,7 +23,7 @@ compile takes it past a few minutes).
   ``undisturbed`` has them);
 * ``gradient_unjitted_seconds``, ``unjitted_grad_over_forward``: the same with a bare
   ``jax.grad(eta)`` (the forward and reverse parts as two programs, with partial evaluation
-  and transposition in Python on every call);
+  and transposition in Python on every call); NaN with ``--quick`` unless ``--unjitted``;
 * ``fd_over_ad``: the speed-up over finite differences of all variables as the issue
   defines it, n + 1 evaluations (one-sided differences) over the gradient time, the
   evaluations' time taken from the timed central-difference loop (``fd_seconds``, 2 n
@@ -96,6 +96,10 @@ def main(argv=None) -> int:
     ap.add_argument("--panels", default=None, metavar="NC,MC",
                     help="blade panels (chordwise per side, radial) instead of the preset")
     ap.add_argument("--no-fd", action="store_true", help="skip the finite differences")
+    ap.add_argument("--unjitted", action=argparse.BooleanOptionalAction, default=None,
+                    help="also time the bare jax.grad (default: yes, but not with --quick, "
+                         "where its tracing and compiling of the pieces take most of a "
+                         "minute)")
     ap.add_argument("--breakdown", action="store_true",
                     help="also time the gradient with the body / wake matrices or one "
                          "influence pass held constant")
@@ -133,7 +137,8 @@ def main(argv=None) -> int:
     fwd, grad_s = headline["forward_seconds"], headline["gradient_seconds"]
     g = timed["gradient"].out
     eta = lambda x: f(x)["eta"]     # f calls one jitted program: the forward is compiled
-    grad_eager_s = best_of(jax.grad(eta), x, repeats=REPEATS).best
+    unjitted = (not args.quick) if args.unjitted is None else args.unjitted
+    grad_eager_s = best_of(jax.grad(eta), x, repeats=REPEATS).best if unjitted else float("nan")
     closure = None
     if args.closure:
         timing = best_of(jax.jit(jax.grad(eta)), x, repeats=REPEATS)
