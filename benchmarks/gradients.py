@@ -274,7 +274,7 @@ def _reference(space, x, mesh, settings, conditions):
     options = ow.resolve_options(prop, mesh)
     model = ow.prepare(prop, options)
     point = ow.solve_point(model, J_DESIGN, conditions, settings)
-    return (options, model, point, *ev.fixed_pair_lists(model, point))
+    return (options, model, point, *ev.fixed_pair_lists(model, point.wake_nodes))
 
 
 def _breakdown(space, x, mesh, settings, conditions):

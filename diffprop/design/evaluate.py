@@ -258,8 +258,9 @@ def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_option
     """A pure function x -> dict(KT, KQ, eta, KT_inviscid, KQ_inviscid, Cp_min_soft,
     kutta_converged, wake_converged) at one advance ratio (an :class:`OpenWaterFunction`).
 
-    The concrete reference solve at ``x_ref`` (default: the base design) fixes the pair lists
-    and the starting wake pitch. Cp_min_soft is the KS soft minimum per radial strip of
+    The concrete reference at ``x_ref`` (default: the base design) fixes the pair lists and
+    the starting wake pitch: a solve with the aligned wake; with the undisturbed one, the
+    inflow's sheet alone. Cp_min_soft is the KS soft minimum per radial strip of
     Cp = (p - p0) / (0.5 rho n^2 D^2).
 
     ``pair_list_lengths = (body, wake)`` pads the two fixed pair lists to those lengths
@@ -274,8 +275,16 @@ def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_option
     prop_ref = to_propeller(space, x_ref)
     options = ow.resolve_options(prop_ref, mesh_options)
     model_ref = ow.prepare(prop_ref, options)
-    point_ref = ow.solve_point(model_ref, advance_ratio, conditions, settings)
-    near_body, near_wake = fixed_pair_lists(model_ref, point_ref)
+    if settings.wake_pitch == "aligned":
+        point_ref = ow.solve_point(model_ref, advance_ratio, conditions, settings)
+        wake_pitch_ref, wake_nodes_ref = point_ref.wake_pitch_m, point_ref.wake_nodes
+    else:
+        # the undisturbed sheet needs no solve: its pitch is the inflow's (what solve_point
+        # would use), and skipping the solve skips compiling it (most of a coarse setup)
+        wake_pitch_ref = ow.undisturbed_wake_pitch(
+            model_ref, jnp.asarray(float(advance_ratio)), settings.wake_pitch_floor)
+        wake_nodes_ref = ow._wake_nodes_jit(model_ref, wake_pitch_ref)
+    near_body, near_wake = fixed_pair_lists(model_ref, wake_nodes_ref)
     if pair_list_lengths is not None:
         body_length, wake_length = pair_list_lengths
         near_body = influence.pad_to_length(near_body, body_length,
@@ -284,17 +293,18 @@ def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_option
                                             name="pair_list_lengths[1] (wake)")
     return OpenWaterFunction(
         space=space, near_body=near_body, near_wake=near_wake,
-        wake_pitch_ref=jax.lax.stop_gradient(point_ref.wake_pitch_m),
+        wake_pitch_ref=jax.lax.stop_gradient(wake_pitch_ref),
         advance_ratio=jnp.asarray(float(advance_ratio)), conditions=conditions,
         settings=settings, options=options)
 
 
-def fixed_pair_lists(model: ow.OpenWaterModel, point):
-    """The body and wake pair lists of the reference solve ``point``, held fixed while the
-    design moves: without their padding (size buckets, head room for the wake alignment's
-    rebuilds), which would only cost gathers and scatters here."""
+def fixed_pair_lists(model: ow.OpenWaterModel, wake_nodes):
+    """The body and wake pair lists of the reference model and its wake sheet ``wake_nodes``
+    (a reference solve's ``point.wake_nodes``), held fixed while the design moves: without
+    their padding (size buckets, head room for the wake alignment's rebuilds), which would
+    only cost gathers and scatters here."""
     return (influence.trim_padding(model.near.body),
-            influence.trim_padding(ow._wake_near(model, point.wake_nodes)))
+            influence.trim_padding(ow._wake_near(model, wake_nodes)))
 
 
 @partial(jax.jit, static_argnames=("settings", "options", "forward_mode"))
