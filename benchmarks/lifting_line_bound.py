@@ -39,27 +39,22 @@ drag, so a measured efficiency above it says the model's drag is too high for th
 from __future__ import annotations
 
 import argparse
+import functools
 import json
-from importlib import resources
 
 import numpy as np
+from _report import load_openwater
 from scipy.optimize import minimize
 
-BLADES = 3
-HUB_RADIUS_RATIO = 0.2
+from diffprop.bem.forces import section_friction
+from diffprop.io.tables import read_table
 
 
-def read_table(name):
-    """Rows of numbers of a CSV under diffprop/cases (comment and header lines skipped)."""
-    text = resources.files("diffprop.cases").joinpath(name).read_text()
-    return np.array([line.split(",") for line in text.splitlines() if line[:1].isdigit()],
-                    float)
-
-
-def geometry():
-    """DTMB 4119's radial chord c/D and thickness t/c (case table)."""
-    table = read_table("dtmb4119.csv")
-    return table[:, 0], table[:, 1], table[:, 5]
+@functools.cache
+def dtmb4119():
+    """The built-in case's propeller (blades, hub ratio, radial table) and its file path."""
+    case, prop, _ = load_openwater("dtmb4119")
+    return case, prop
 
 
 def helix_velocity(control_r, vortex_r, tan_beta, blades, *, turns=40, per_turn=96,
@@ -135,25 +130,26 @@ class LiftingLine:
     """DTMB 4119 lifting line at one J, lengths in R, speeds in V_A, rho = 1."""
 
     def __init__(self, advance_ratio, strips, reynolds_07R, hub_image=False, *,
-                 blades=BLADES, turns=40, per_turn=96, friction_scale=1.0,
+                 blades=None, turns=40, per_turn=96, friction_scale=1.0,
                  ultimate_wake=False):
-        self.blades = blades
+        _, prop = dtmb4119()
+        table = prop.table
+        self.blades = prop.blades if blades is None else blades
         self.ultimate_wake = ultimate_wake
         self.turns, self.per_turn = turns, per_turn
         self.friction_scale = friction_scale
-        self.friction = False
         self.J = advance_ratio
         self.omega = np.pi / advance_ratio               # omega R / V_A = pi / J
         # cosine spacing, control points midway in the angle (Kerwin's lifting-line rule)
         angle = np.linspace(0, np.pi, strips + 1)
-        span = 1 - HUB_RADIUS_RATIO
-        edges = HUB_RADIUS_RATIO + span * (1 - np.cos(angle)) / 2
-        self.r_vortex = edges
-        self.r = HUB_RADIUS_RATIO + span * (1 - np.cos(0.5 * (angle[1:] + angle[:-1]))) / 2
-        self.dr = np.diff(edges)
-        r_table, c_D, t_c = geometry()
-        self.chord = 2 * np.interp(self.r, r_table, c_D)     # c / R
-        self.t_c = np.interp(self.r, r_table, t_c)
+        hub = float(prop.hub_radius_ratio)
+        span = 1 - hub
+        self.r_vortex = hub + span * (1 - np.cos(angle)) / 2
+        self.r = hub + span * (1 - np.cos(0.5 * (angle[1:] + angle[:-1]))) / 2
+        self.dr = np.diff(self.r_vortex)
+        r_R, c_D, t_D = (np.asarray(a, float) for a in (table.r_R, table.c_D, table.t_D))
+        self.chord = 2 * np.interp(self.r, r_R, c_D)         # c / R (control points: c > 0)
+        self.t_c = np.interp(self.r, r_R, t_D) / np.interp(self.r, r_R, c_D)
         self.reynolds_07R = reynolds_07R
         self.hub_image = hub_image
         self.set_pitch(np.full(strips, 1.0) / (self.omega * self.r))
@@ -169,10 +165,12 @@ class LiftingLine:
             self.turns, self.per_turn, self.tan_beta_u)
 
     def drag_coefficient(self, speed):
+        """C_D = 2 C_F (1 + k), the solver's friction line (``bem.forces.section_friction``,
+        ITTC-57 with Hoerner's form factor) at Re scaled from Re(0.7R) by V* c, times
+        ``friction_scale``."""
         ref = np.interp(0.7, self.r, speed * self.chord)
         re = self.reynolds_07R * speed * self.chord / ref
-        cf = 0.075 / (np.log10(re) - 2) ** 2
-        return self.friction_scale * 2 * cf * (1 + 2 * self.t_c + 60 * self.t_c ** 4)
+        return self.friction_scale * 2 * np.asarray(section_friction(re, self.t_c, "ittc57"))
 
     def forces(self, gamma, friction):
         ua = self.a_mat @ gamma
@@ -196,15 +194,16 @@ class LiftingLine:
         solver's aligned wake takes them (docs/bem.md)."""
         return (1 + 2 * self.a_mat @ gamma) / (self.omega * self.r - 2 * self.t_mat @ gamma)
 
-    def converge_pitch(self, gamma_of_pitch, iterations=40, tol=1e-6):
-        """Update the wake pitch to the solution's beta_i until it stops moving.
+    def converge_pitch(self, gamma_of_pitch, friction, iterations=40, tol=1e-6):
+        """Update the wake pitch to the beta_i of the circulation ``gamma_of_pitch()`` (a
+        solve at the current pitch, with or without ``friction``) until it stops moving.
 
         Returns the circulation and the last relative change of tan(beta_i); the pitch is
         relaxed by 1/2 (the change is below 1e-6 after 15-25 updates here).
         """
         for _ in range(iterations):
             gamma = gamma_of_pitch()
-            tan_beta = self.forces(gamma, self.friction)[3]
+            tan_beta = self.forces(gamma, friction)[3]
             change = np.max(np.abs(tan_beta - self.tan_beta_i) / self.tan_beta_i)
             ultimate = None
             if self.ultimate_wake:
@@ -242,28 +241,38 @@ def shape_base(line, shape_r, shape_g):
     return 2 * np.pi * 0.03 * base / base.max()
 
 
-def optimum(line, thrust, friction, start=None, tol=1e-6):
-    """The circulation that minimises KQ at KT = thrust (Betz-Lerbs, numerically): SLSQP on
-    the strip circulations, repeated with the wake pitch of each solution until it stops
-    moving. Returns the circulation and the last relative pitch change."""
+def torque_minimiser(line, thrust, friction, start=None):
+    """A solve at the line's current pitch: the Betz-Lerbs optimum, warm-started from the
+    previous call's circulation."""
     state = {"gamma": start if start is not None else 0.2 * np.sqrt(
-        np.clip((line.r - HUB_RADIUS_RATIO) * (1 - line.r), 0, None))}
-    line.friction = friction
+        np.clip((line.r - line.r_vortex[0]) * (1 - line.r), 0, None))}
 
     def solve():
         state["gamma"] = minimise_torque(line, thrust, friction, state["gamma"])
         return state["gamma"]
 
-    return line.converge_pitch(solve, tol=tol)
+    return solve
+
+
+def shape_scaler(line, shape_r, shape_g, thrust, friction):
+    """A solve at the line's current pitch: the shape scaled to the thrust."""
+    base = shape_base(line, shape_r, shape_g)
+    return lambda: scale_to_thrust(line, base, thrust, friction)
+
+
+def optimum(line, thrust, friction, start=None, tol=1e-6):
+    """The circulation that minimises KQ at KT = thrust (Betz-Lerbs, numerically): SLSQP on
+    the strip circulations, repeated with the wake pitch of each solution until it stops
+    moving. Returns the circulation and the last relative pitch change."""
+    return line.converge_pitch(torque_minimiser(line, thrust, friction, start), friction,
+                               tol=tol)
 
 
 def scaled(line, shape_r, shape_g, thrust, friction, tol=1e-6):
     """A circulation shape (G vs r/R, any scale) scaled so that KT = thrust, with its own
     converged wake pitch. Returns the circulation and the last relative pitch change."""
-    base = shape_base(line, shape_r, shape_g)
-    line.friction = friction
-    return line.converge_pitch(lambda: scale_to_thrust(line, base, thrust, friction),
-                               tol=tol)
+    return line.converge_pitch(shape_scaler(line, shape_r, shape_g, thrust, friction),
+                               friction, tol=tol)
 
 
 def friction_scale_for(line, solve, eta_target):
@@ -306,16 +315,17 @@ def main(argv=None):
                     help="a circulation.csv of `diffprop openwater` (its row at --J)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
-    measured = read_table("dtmb4119_circulation.csv")
-    shapes = {"Jessup (measured)": (np.r_[HUB_RADIUS_RATIO, measured[:, 0]],
-                                    np.r_[measured[0, 1], measured[:, 1]])}
-    if args.no_hub_image:
-        shapes = {}    # a circulation left at the hub would shed a free vortex on the root
-    if args.circulation and not args.no_hub_image:
-        d = np.genfromtxt(args.circulation, delimiter=",", names=True)
-        d = d[np.isclose(d["J"], args.J)]
-        shapes["solver"] = (np.r_[HUB_RADIUS_RATIO, d["r_R"], 1.0],
-                            np.r_[d["G"][0], d["G"], 0.0])
+    case, prop = dtmb4119()
+    measured, _ = read_table(case.resolve("dtmb4119_circulation.csv"), required=("r_R", "G"))
+    hub = float(prop.hub_radius_ratio)
+    shapes = {}     # without the hub image a given root circulation sheds a free root vortex
+    if not args.no_hub_image:
+        shapes["Jessup (measured)"] = (np.r_[hub, measured["r_R"]],
+                                       np.r_[measured["G"][0], measured["G"]])
+        if args.circulation:
+            d = np.genfromtxt(args.circulation, delimiter=",", names=True)
+            d = d[np.isclose(d["J"], args.J)]
+            shapes["solver"] = (np.r_[hub, d["r_R"], 1.0], np.r_[d["G"][0], d["G"], 0.0])
     rows = []
 
     def line_():
@@ -327,10 +337,9 @@ def main(argv=None):
         for friction in (False, True):
             thrust = args.KT if friction else args.KT_inviscid
             line = line_()
-            if name in shapes:
-                gamma, change = scaled(line, *shapes[name], thrust, friction)
-            else:
-                gamma, change = optimum(line, thrust, friction)
+            solve = (shape_scaler(line, *shapes[name], thrust, friction) if name in shapes
+                     else torque_minimiser(line, thrust, friction))
+            gamma, change = line.converge_pitch(solve, friction)
             kt, kq, eta, _ = line.forces(gamma, friction)
             g = gamma / (2 * np.pi)
             row = {"circulation": name, "friction": friction, "KT": kt, "10KQ": 10 * kq,
@@ -339,20 +348,11 @@ def main(argv=None):
                    "r_R": line.r.tolist(), "G": g.tolist()}
             extra = ""
             if friction:
-                # the C_D factor at which this circulation gives the measured eta
-                if name in shapes:
-                    base = shape_base(line, *shapes[name])
-                    factor = friction_scale_for(
-                        line, lambda ln=line, b=base: scale_to_thrust(ln, b, args.KT, True),
-                        args.eta)
-                    line.friction_scale = factor
-                    gamma_f, _ = scaled(line, *shapes[name], args.KT, True)
-                else:
-                    factor = friction_scale_for(
-                        line, lambda ln=line, g0=gamma: minimise_torque(ln, args.KT, True, g0),
-                        args.eta)
-                    line.friction_scale = factor
-                    gamma_f, _ = optimum(line, args.KT, True, start=gamma)
+                # the C_D factor at which this circulation gives the measured eta, at the pitch
+                # just converged, then the pitch re-converged at that factor
+                factor = friction_scale_for(line, solve, args.eta)
+                line.friction_scale = factor
+                gamma_f, _ = line.converge_pitch(solve, True)
                 row["friction_factor_for_measured_eta"] = factor
                 row["eta_at_that_factor_reconverged"] = line.forces(gamma_f, True)[2]
                 extra = (f" C_D factor for eta {args.eta}: {factor:.3f} (eta "
