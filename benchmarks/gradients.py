@@ -78,7 +78,7 @@ import diffprop  # noqa: F401
 from diffprop.bem import openwater as ow
 from diffprop.design import bounds, make_design_space
 from diffprop.design.evaluate import open_water_function
-from diffprop.geometry.mesh import MeshOptions, build_mesh, mesh_stats
+from diffprop.geometry.mesh import MeshOptions, build_mesh_compiled, mesh_stats
 from diffprop.io.case import load_case
 from diffprop.io.propeller import load_propeller
 
@@ -166,7 +166,7 @@ def main(argv=None) -> int:
                                args.fd_step)
             others[other].update(max_rel_error=result["max_rel_error"],
                                  max_rel_error_central=result["max_rel_error_central"])
-    counts = mesh_stats(build_mesh(prop, ow.resolve_options(prop, mesh)))
+    counts = mesh_stats(build_mesh_compiled(prop, ow.resolve_options(prop, mesh)))
     key_panels = counts["blade_panels_per_blade"] + counts["hub_panels_per_sector"]
     out = {
         "mesh": f"{mesh.chordwise_panels}x{mesh.radial_panels}"

@@ -158,10 +158,23 @@ def build_model(propeller: Propeller, options, near_body) -> OpenWaterModel:
     ``options`` must be resolved (:func:`resolve_options`) and ``near_body`` the body pair
     lists built from a concrete mesh (:func:`prepare` or ``solver.body_near_pairs``).
     """
-    mesh = mesh_mod.build_mesh(propeller, options)
+    return model_for_mesh(propeller, mesh_mod.build_mesh(propeller, options), options,
+                          near_body)
+
+
+def model_for_mesh(propeller: Propeller, mesh, options, near_body, *,
+                   assemble: bool = True) -> OpenWaterModel:
+    """:func:`build_model` for a mesh already built from ``propeller`` and ``options``.
+
+    ``assemble=False`` leaves the body matrices and their factors out (``None``): such a
+    model gives the wake sheets, the undisturbed wake pitch and the pair lists, not flows.
+    """
     near = solver.NearLists(near_body, None)
-    matrices = solver.assemble_body(bem_body(mesh, None), near)
-    factors = solver.factorise(matrices.dipole)
+    if assemble:
+        matrices = solver.assemble_body(bem_body(mesh, None), near)
+        factors = solver.factorise(matrices.dipole)
+    else:
+        matrices = factors = None
     tab = interpolate_table(propeller.table, mesh.node_r_m / mesh.radius_m,
                             hub_radius_ratio=propeller.hub_radius_ratio,
                             zero_tip_chord=options.zero_tip_chord)
@@ -170,16 +183,20 @@ def build_model(propeller: Propeller, options, near_body) -> OpenWaterModel:
                           strip_data(mesh.blade_nodes), pitch, options)
 
 
-def prepare(propeller: Propeller, options=None) -> OpenWaterModel:
-    """Mesh the propeller and assemble/factorise the J-independent body matrices (concrete)."""
+def prepare(propeller: Propeller, options=None, *, assemble: bool = True) -> OpenWaterModel:
+    """Mesh the propeller and assemble/factorise the J-independent body matrices (concrete).
+
+    ``assemble=False``: the mesh, its checks and pair lists only (:func:`model_for_mesh`).
+    """
     options = resolve_options(propeller, options)
-    mesh = mesh_mod.build_mesh(propeller, options)
+    mesh = mesh_mod.build_mesh_compiled(propeller, options)
     mesh_mod.check_mesh(mesh, propeller.name)
     near_b = solver.body_near_pairs(bem_body(mesh, None))
-    return _build_model_jit(propeller, options, near_b)
+    return _model_for_mesh_jit(propeller, mesh, options, near_b, assemble=assemble)
 
 
-_build_model_jit = jax.jit(build_model, static_argnums=(1,))
+#: the model from the concrete mesh (not rebuilding it inside: one compile of the mesh build)
+_model_for_mesh_jit = jax.jit(model_for_mesh, static_argnums=(2,), static_argnames=("assemble",))
 
 
 def smooth_max(a, b, width):

@@ -16,8 +16,6 @@ the mesh statistics, and writes into ``--out DIR``:
 
 from __future__ import annotations
 
-import jax
-
 from diffprop.cli import add_common_arguments
 from diffprop.geometry import mesh as M
 from diffprop.geometry import radial
@@ -80,9 +78,6 @@ def _stats_lines(stats: dict, mesh: M.PropellerMesh, opts: M.MeshOptions) -> lis
     ]
 
 
-_build_mesh = jax.jit(M.build_mesh, static_argnums=1)
-
-
 def run(args) -> int:
     if args.out is not None and not args.force:
         prepare_output_dir(args.out, COMMAND, FILES, force=False)   # refuse early, cheaply
@@ -91,7 +86,7 @@ def run(args) -> int:
     panels = parse_panels_argument(args.panels) if args.panels else None
     opts = mesh_options(case, panels=panels,
                         zero_tip_chord=radial.has_zero_tip_chord(propeller.table))
-    mesh = _build_mesh(propeller, opts)
+    mesh = M.build_mesh_compiled(propeller, opts)
     M.check_mesh(mesh, case.file)                       # every error before anything is written
     stats = M.mesh_stats(mesh)
     derived = _derived_lines(propeller)

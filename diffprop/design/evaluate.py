@@ -274,7 +274,8 @@ def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_option
     x_ref = design_vector(space) if x_ref is None else jnp.asarray(x_ref, float)
     prop_ref = to_propeller(space, x_ref)
     options = ow.resolve_options(prop_ref, mesh_options)
-    model_ref = ow.prepare(prop_ref, options)
+    # the undisturbed wake needs no reference solve, so no body matrices either
+    model_ref = ow.prepare(prop_ref, options, assemble=settings.wake_pitch == "aligned")
     if settings.wake_pitch == "aligned":
         point_ref = ow.solve_point(model_ref, advance_ratio, conditions, settings)
         wake_pitch_ref, wake_nodes_ref = point_ref.wake_pitch_m, point_ref.wake_nodes

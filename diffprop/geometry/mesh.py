@@ -48,6 +48,7 @@ __all__ = [
     "MeshOptions",
     "PropellerMesh",
     "build_mesh",
+    "build_mesh_compiled",
     "rotate_nodes",
     "blade_flip",
     "hub_flip",
@@ -272,6 +273,14 @@ def build_mesh(propeller: Propeller, options: MeshOptions | None = None,
         blades=propeller.blades, rotation=propeller.rotation,
         hub_blade_rows=(n_up, n_up + options.chordwise_panels),
         tip_closure_strips=tip_closure_strips(options))
+
+
+#: :func:`build_mesh` compiled as one program (``options`` static), for concrete meshes (pair
+#: searches, checks, export). Op by op, a fresh process compiles each of the mesh build's
+#: primitives apart: 10.2 s for the 10 x 8 mesh of ``benchmarks/gradients.py --quick``
+#: against 2.6 s compiled (warm, both take under 0.05 s); ``diffprop openwater --case
+#: dtmb4119 --J 0.833`` went from 39.6 to 31.2 s in a fresh process.
+build_mesh_compiled = jax.jit(build_mesh, static_argnums=1)
 
 
 def ultimate_wake_pitch(wake_pitch, r_R, rule: str = "mean"):
