@@ -36,6 +36,11 @@ def add_common_arguments(parser: argparse.ArgumentParser, *, case_required: bool
                         help="output folder (default: a new numbered folder under runs/)")
     parser.add_argument("--force", action="store_true",
                         help="overwrite files already present in --out")
+    parser.add_argument("--compile-cache", default=None, metavar="DIR|off",
+                        help="folder of JAX's persistent compilation cache, so that a later "
+                             "run of the same mesh skips compiling (default: "
+                             "$DIFFPROP_COMPILE_CACHE, else ~/.cache/diffprop/jax; 'off' "
+                             "turns it off); see diffprop.io.compile_cache")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -58,8 +63,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from diffprop.io.compile_cache import compilation_cache
+
     try:
-        return int(args._run(args) or 0)
+        with compilation_cache(getattr(args, "compile_cache", None)):
+            return int(args._run(args) or 0)
     except DiffpropError as exc:
         print(f"diffprop: error: {exc}", file=sys.stderr)
         return 2
