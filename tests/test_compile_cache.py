@@ -59,3 +59,14 @@ def test_user_setting_is_kept(tmp_path):
         assert str(used) == before
         assert jax.config.jax_compilation_cache_dir == before
     assert not (tmp_path / "other").exists()
+
+
+def test_unusable_folder_warns_and_runs_without(no_user_cache, tmp_path):
+    """A folder that cannot be made (here: below a plain file) turns the cache off with a
+    warning instead of stopping the command."""
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.warns(UserWarning, match="compilation cache off"):
+        with C.compilation_cache(str(blocker / "cache")) as used:
+            assert used is None
+    assert not jax.config.jax_compilation_cache_dir

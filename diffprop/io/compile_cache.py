@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import warnings
 from pathlib import Path
 
 import jax
@@ -57,10 +58,16 @@ def enable_compilation_cache(choice: str | None = None) -> Path | None:
     folder in use: None when off; the user's own folder when JAX already has one (kept)."""
     if jax.config.jax_compilation_cache_dir:     # the user configured JAX: keep theirs
         return Path(jax.config.jax_compilation_cache_dir)
-    directory = resolve_directory(choice)
-    if directory is None:
+    try:
+        directory = resolve_directory(choice)
+        if directory is None:
+            return None
+        directory.mkdir(mode=0o700, parents=True, exist_ok=True)
+    except (OSError, RuntimeError) as exc:      # unwritable folder, or no home directory
+        warnings.warn(f"compilation cache off: cannot use {choice or 'the default folder'} "
+                      f"({exc}); set --compile-cache DIR or {ENVIRONMENT_VARIABLE}",
+                      stacklevel=2)
         return None
-    directory.mkdir(mode=0o700, parents=True, exist_ok=True)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_COMPILE_SECONDS)
     cc.set_cache_dir(str(directory))
     cc.reset_cache()
