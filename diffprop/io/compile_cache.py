@@ -14,7 +14,10 @@ cache folder that others can write would let them run code in this process. ``--
 DIR`` or the environment variable ``DIFFPROP_COMPILE_CACHE=DIR`` picks another folder, ``off``
 turns it off. A cache folder the user gave JAX directly (``JAX_COMPILATION_CACHE_DIR`` or
 ``jax.config``) is left alone. Entries are keyed by the program, the JAX/XLA versions and
-flags, so a stale entry is never loaded; deleting the folder is always safe.
+flags, so a stale entry is never loaded; deleting the folder is always safe, and is how to
+reclaim its space (no size limit is set: JAX's eviction needs the ``filelock`` package; one
+mesh and setting takes 1.5-6 MB). Runs that share the folder at the same time are safe: JAX
+reports an entry it cannot read (say, one another process is still writing) and compiles.
 """
 
 from __future__ import annotations
