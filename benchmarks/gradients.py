@@ -36,7 +36,10 @@ compile takes it past a few minutes).
   ``max_rel_error_central``: the same against the central differences at h alone (the
   truncation shows there);
 * ``peak_rss_mb``: the process' peak after the headline wake's gradients;
-  ``peak_rss_mb_all`` after the other wake's too.
+  ``peak_rss_mb_all`` after the other wake's too;
+* ``wall_seconds``: the whole run from the script's first line to the report, imports,
+  setup, compiles, timings and checks included (what ``time`` gives, less the interpreter's
+  start; issue 5's "--quick finishes in about a minute").
 
 ``--closure`` adds ``gradient_closure_seconds`` and ``gradient_closure_compile_seconds``:
 the same gradient jitted as a closure over ``f`` (``jax.jit(jax.grad(lambda x:
@@ -63,10 +66,14 @@ gradient, where its forward runs anyway for the solve.
 
 from __future__ import annotations
 
+# ruff: noqa: E402   (the clock starts before the imports, which wall_seconds counts)
+import time
+
+_STARTED = time.perf_counter()
+
 import argparse
 import dataclasses
 import resource
-import time
 import warnings
 
 import jax
@@ -195,6 +202,7 @@ def main(argv=None) -> int:
         out["breakdown_gradient_seconds"] = breakdown
     if passes:
         out["pass_seconds"] = passes
+    out["wall_seconds"] = time.perf_counter() - _STARTED
     report(out, args.json)
     return 0
 
