@@ -132,6 +132,7 @@ class OpenWaterModel:
     near: solver.NearLists
     strips: StripData
     blade_pitch_nodes_m: jnp.ndarray     # blade pitch at the TE node radii
+    panels: object = None                # the key body's panels (solver.body_panels)
     options: object = static_field(default=None)
 
 
@@ -170,8 +171,12 @@ def model_for_mesh(propeller: Propeller, mesh, options, near_body, *,
     model gives the wake sheets, the undisturbed wake pitch and the pair lists, not flows.
     """
     near = solver.NearLists(near_body, None)
+    # the key body's panels, built once: the body and wake matrices, the flow and the forces
+    # all use them (each build is a trace of the panel geometry and, under jax.grad, its
+    # reverse pass)
+    panels = solver.body_panels(bem_body(mesh, None))
     if assemble:
-        matrices = solver.assemble_body(bem_body(mesh, None), near)
+        matrices = solver.assemble_body(bem_body(mesh, None), near, panels)
         factors = solver.factorise(matrices.dipole)
     else:
         matrices = factors = None
@@ -180,7 +185,7 @@ def model_for_mesh(propeller: Propeller, mesh, options, near_body, *,
                             zero_tip_chord=options.zero_tip_chord)
     pitch = tab.P_D * propeller.diameter_m
     return OpenWaterModel(propeller, mesh, matrices, factors, near,
-                          strip_data(mesh.blade_nodes), pitch, options)
+                          strip_data(mesh.blade_nodes), pitch, panels=panels, options=options)
 
 
 def prepare(propeller: Propeller, options=None, *, assemble: bool = True) -> OpenWaterModel:
@@ -274,7 +279,13 @@ def wake_matrix(model: OpenWaterModel, wake_nodes, near_wake):
     collocation points, for the sheet ``wake_nodes``. Column l depends only on the sheet's
     node rows l and l + 1 (strip l's panels)."""
     body = bem_body(model.mesh, wake_nodes)
-    return solver.assemble_wake(body, solver.NearLists(model.near.body, near_wake))
+    return solver.assemble_wake(body, solver.NearLists(model.near.body, near_wake),
+                                model.panels)
+
+
+def _key_panels(model: OpenWaterModel, body):
+    """The key body's panels: the model's (built with it), else built from ``body``."""
+    return solver.body_panels(body) if model.panels is None else model.panels
 
 
 def _flow(model, body, panels, w, advance_ratio, conditions, *, kutta, tolerance,
@@ -286,7 +297,7 @@ def _flow(model, body, panels, w, advance_ratio, conditions, *, kutta, tolerance
     return solver.solve_flow(body, model.matrices, model.factors, inflow, w,
                              density=conditions.density_kg_m3, kutta=kutta,
                              tolerance=tolerance, max_iterations=max_iterations,
-                             dissipation=dissipation)
+                             dissipation=dissipation, panels=panels)
 
 
 def flow_for_wake_matrix(model: OpenWaterModel, body, w, advance_ratio,
@@ -299,7 +310,7 @@ def flow_for_wake_matrix(model: OpenWaterModel, body, w, advance_ratio,
     built from the same mesh as ``model`` where the geometry is differentiated); its wake
     nodes are not read. ``dissipation``: the pressure Kutta's radial dissipation weight
     (``solver.kutta_dissipation``; 0 turns it off)."""
-    return _flow(model, body, solver.body_panels(body), w, advance_ratio, conditions,
+    return _flow(model, body, _key_panels(model, body), w, advance_ratio, conditions,
                  kutta=kutta, tolerance=tolerance, max_iterations=max_iterations,
                  dissipation=dissipation)
 
@@ -309,7 +320,7 @@ def flow_and_forces(model: OpenWaterModel, body, w, advance_ratio,
                     friction):
     """:func:`flow_for_wake_matrix` and the forces on it (:func:`point_forces`), the body's
     panels built once for both."""
-    panels = solver.body_panels(body)
+    panels = _key_panels(model, body)
     flow = _flow(model, body, panels, w, advance_ratio, conditions, kutta=kutta,
                  tolerance=tolerance, max_iterations=max_iterations)
     return flow, point_forces(model, flow, panels, advance_ratio, conditions,

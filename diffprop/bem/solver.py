@@ -215,7 +215,7 @@ class BodyMatrices:
     source: jnp.ndarray     # S (N, N)
 
 
-def assemble_body(body: BemBody, near: NearLists) -> BodyMatrices:
+def assemble_body(body: BemBody, near: NearLists, panels=None) -> BodyMatrices:
     """J-independent body matrices, summed over the Z blade copies.
 
     Self terms (``body.gauss_self_term``, default): a closed surface seen from a point on it
@@ -225,8 +225,9 @@ def assemble_body(body: BemBody, near: NearLists) -> BodyMatrices:
     exact for a regular panel but ill-conditioned on the slivers that the leading-edge
     refinement makes (chordwise width 1e-5 c at the tip, where it returned -2 pi instead of
     ~0); the identity also absorbs the far-field truncation error of the row (~5e-3).
+    ``panels``: ``body_panels(body)`` if already built (default: built here).
     """
-    panels = body_panels(body)
+    panels = body_panels(body) if panels is None else panels
     n = panels.areas.shape[0]
     s_sum, d_sum = influence.influence_matrices(
         panels.centroids, _copies(panels.corners, body.blades), near=near.body)
@@ -235,9 +236,10 @@ def assemble_body(body: BemBody, near: NearLists) -> BodyMatrices:
     return BodyMatrices(dipole=2.0 * jnp.pi * jnp.eye(n) - d_sum, source=s_sum)
 
 
-def assemble_wake(body: BemBody, near: NearLists):
-    """W (N, MC): doublet influence of each wake strip (all Z copies, whole strip length)."""
-    panels = body_panels(body)
+def assemble_wake(body: BemBody, near: NearLists, panels=None):
+    """W (N, MC): doublet influence of each wake strip (all Z copies, whole strip length).
+    ``panels``: ``body_panels(body)`` if already built (default: built here)."""
+    panels = body_panels(body) if panels is None else panels
     return influence.doublet_matrix(panels.centroids, _grouped_wake(body), near=near.wake)
 
 
@@ -360,6 +362,7 @@ def solve_flow(
     tolerance: float = 1e-12,
     max_iterations: int = 30,
     dissipation: float = KUTTA_DISSIPATION,
+    panels=None,
 ) -> FlowSolution:
     """Solve eq. (5) with the Kutta condition for the inflow ``V_in`` at the key centroids.
 
@@ -369,9 +372,10 @@ def solve_flow(
     root of the arc length from the trailing edge, :func:`trailing_edge_extrapolation`).
     ``tolerance`` is on the TE pressure jump normalised by the local 0.5 rho |V_in|^2, plus
     the pressure forms' dissipation (weight ``dissipation``, :func:`kutta_dissipation`; 0
-    turns it off).
+    turns it off). ``panels``: ``body_panels(body)`` if already built (default: built here;
+    each build is a trace of the panel geometry, and under ``jax.grad`` a reverse pass).
     """
-    panels = body_panels(body)
+    panels = body_panels(body) if panels is None else panels
     sigma = -jnp.sum(inflow * panels.normals, axis=-1)
     rhs = -matrices.source @ sigma
     if not body.lifting:
