@@ -132,7 +132,7 @@ class OpenWaterModel:
     near: solver.NearLists
     strips: StripData
     blade_pitch_nodes_m: jnp.ndarray     # blade pitch at the TE node radii
-    panels: object = None                # the key body's panels (solver.body_panels)
+    panels: object                       # the key body's panels (solver.body_panels), built once
     options: object = static_field(default=None)
 
 
@@ -174,9 +174,10 @@ def model_for_mesh(propeller: Propeller, mesh, options, near_body, *,
     # the key body's panels, built once: the body and wake matrices, the flow and the forces
     # all use them (each build is a trace of the panel geometry and, under jax.grad, its
     # reverse pass)
-    panels = solver.body_panels(bem_body(mesh, None))
+    body = bem_body(mesh, None)
+    panels = solver.body_panels(body)
     if assemble:
-        matrices = solver.assemble_body(bem_body(mesh, None), near, panels)
+        matrices = solver.assemble_body(body, near, panels)
         factors = solver.factorise(matrices.dipole)
     else:
         matrices = factors = None
@@ -185,7 +186,7 @@ def model_for_mesh(propeller: Propeller, mesh, options, near_body, *,
                             zero_tip_chord=options.zero_tip_chord)
     pitch = tab.P_D * propeller.diameter_m
     return OpenWaterModel(propeller, mesh, matrices, factors, near,
-                          strip_data(mesh.blade_nodes), pitch, panels=panels, options=options)
+                          strip_data(mesh.blade_nodes), pitch, panels, options)
 
 
 def prepare(propeller: Propeller, options=None, *, assemble: bool = True) -> OpenWaterModel:
@@ -283,11 +284,6 @@ def wake_matrix(model: OpenWaterModel, wake_nodes, near_wake):
                                 model.panels)
 
 
-def _key_panels(model: OpenWaterModel, body):
-    """The key body's panels: the model's (built with it), else built from ``body``."""
-    return solver.body_panels(body) if model.panels is None else model.panels
-
-
 def _flow(model, body, panels, w, advance_ratio, conditions, *, kutta, tolerance,
           max_iterations, dissipation=solver.KUTTA_DISSIPATION):
     prop = model.propeller
@@ -310,7 +306,7 @@ def flow_for_wake_matrix(model: OpenWaterModel, body, w, advance_ratio,
     built from the same mesh as ``model`` where the geometry is differentiated); its wake
     nodes are not read. ``dissipation``: the pressure Kutta's radial dissipation weight
     (``solver.kutta_dissipation``; 0 turns it off)."""
-    return _flow(model, body, _key_panels(model, body), w, advance_ratio, conditions,
+    return _flow(model, body, model.panels, w, advance_ratio, conditions,
                  kutta=kutta, tolerance=tolerance, max_iterations=max_iterations,
                  dissipation=dissipation)
 
@@ -318,12 +314,11 @@ def flow_for_wake_matrix(model: OpenWaterModel, body, w, advance_ratio,
 def flow_and_forces(model: OpenWaterModel, body, w, advance_ratio,
                     conditions: OpenWaterConditions, *, kutta, tolerance, max_iterations,
                     friction):
-    """:func:`flow_for_wake_matrix` and the forces on it (:func:`point_forces`), the body's
-    panels built once for both."""
-    panels = _key_panels(model, body)
-    flow = _flow(model, body, panels, w, advance_ratio, conditions, kutta=kutta,
+    """:func:`flow_for_wake_matrix` and the forces on it (:func:`point_forces`), both on the
+    model's panels."""
+    flow = _flow(model, body, model.panels, w, advance_ratio, conditions, kutta=kutta,
                  tolerance=tolerance, max_iterations=max_iterations)
-    return flow, point_forces(model, flow, panels, advance_ratio, conditions,
+    return flow, point_forces(model, flow, model.panels, advance_ratio, conditions,
                               friction=friction)
 
 

@@ -14,6 +14,7 @@ import pkgutil
 import sys
 
 from diffprop.errors import DiffpropError
+from diffprop.io.compile_cache import compilation_cache
 
 
 def _command_modules():
@@ -63,8 +64,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from diffprop.io.compile_cache import compilation_cache
-
     try:
         with compilation_cache(getattr(args, "compile_cache", None)):
             return int(args._run(args) or 0)

@@ -274,9 +274,10 @@ def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_option
     x_ref = design_vector(space) if x_ref is None else jnp.asarray(x_ref, float)
     prop_ref = to_propeller(space, x_ref)
     options = ow.resolve_options(prop_ref, mesh_options)
+    aligned = settings.wake_pitch == "aligned"
     # the undisturbed wake needs no reference solve, so no body matrices either
-    model_ref = ow.prepare(prop_ref, options, assemble=settings.wake_pitch == "aligned")
-    if settings.wake_pitch == "aligned":
+    model_ref = ow.prepare(prop_ref, options, assemble=aligned)
+    if aligned:
         point_ref = ow.solve_point(model_ref, advance_ratio, conditions, settings)
         wake_pitch_ref, wake_nodes_ref = point_ref.wake_pitch_m, point_ref.wake_nodes
     else:
@@ -327,13 +328,15 @@ def _evaluate_body(space, x, near_body, near_wake, pitch_ref, j, conditions, set
     if settings.wake_pitch == "aligned":
         pitch, w, wake_ok, wake_change = _fixed_point_pitch(model, near_wake, j, conditions,
                                                             settings, pitch_ref)
+        wake_nodes = ow.wake_nodes_for(model, pitch)
     else:
         pitch = ow.undisturbed_wake_pitch(model, j, settings.wake_pitch_floor)
-        w = ow.wake_matrix(model, ow.wake_nodes_for(model, pitch), near_wake)
+        wake_nodes = ow.wake_nodes_for(model, pitch)     # one sheet for W and the body
+        w = ow.wake_matrix(model, wake_nodes, near_wake)
         wake_ok = jnp.asarray(True)
         wake_change = jnp.asarray(0.0)
     # the body's wake nodes are not read by the flow (W carries the wake); its patches are
-    body = ow.bem_body(model.mesh, ow.wake_nodes_for(model, pitch))
+    body = ow.bem_body(model.mesh, wake_nodes)
     flow, forces = ow.flow_and_forces(model, body, w, j, conditions, **_flow_options(settings),
                                       friction=settings.friction)
     mesh = model.mesh
