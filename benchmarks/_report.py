@@ -9,6 +9,7 @@ from typing import Any, NamedTuple
 
 import jax
 
+from diffprop._xla import emitters_in_effect
 from diffprop.io.case import load_case
 from diffprop.io.openwater_case import load_openwater_case
 from diffprop.io.output import atomic_write_text
@@ -61,6 +62,9 @@ def interleaved_best_of(fns: dict, *args, repeats: int) -> tuple[dict, list]:
 
 
 def report(out: dict, json_path: str | None) -> None:
+    # which XLA:CPU emitters compiled the programs (diffprop._xla): they change the compile
+    # and the run times
+    out = {**out, "xla_emitters": emitters_in_effect()}
     names = [f"{k}.{sub}" if isinstance(v, dict) else k
              for k, v in out.items() for sub in (v if isinstance(v, dict) else [None])]
     width = max(len(k) for k in names) + 2

@@ -14,6 +14,11 @@ nothing in the physics packages imports them.
 
 import jax
 
+from diffprop._xla import choose_cpu_emitters
+
 jax.config.update("jax_enable_x64", True)
+#: the XLA:CPU emitters asked for at import (``diffprop._xla``: the classic ones, which
+#: compile diffprop's many small kernels faster), or why the setting was left alone
+XLA_EMITTERS = choose_cpu_emitters()
 
 __version__ = "0.1.0"
