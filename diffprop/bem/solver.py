@@ -44,7 +44,6 @@ import dataclasses
 
 import jax
 import jax.numpy as jnp
-import jax.scipy.linalg as jsl
 import numpy as np
 
 from diffprop._pytree import pytree_dataclass, static_field
@@ -248,14 +247,48 @@ def assemble_wake(body: BemBody, near: NearLists, panels=None):
 # ----------------------------------------------------------------------------------------
 @pytree_dataclass
 class Factorisation:
+    """``P A = L U`` (LAPACK ``getrf``): ``lu`` holds L (unit lower, below the diagonal) and U,
+    ``pivots`` LAPACK's row interchanges, ``permutation`` the same as a permutation of rows
+    (``P b = b[permutation]``)."""
     lu: jnp.ndarray
     pivots: jnp.ndarray
+    permutation: jnp.ndarray
 
 
 def factorise(matrix) -> Factorisation:
     """LU of the body matrix, outside the differentiated path (used only to solve)."""
-    lu, piv = jsl.lu_factor(jax.lax.stop_gradient(matrix))
-    return Factorisation(lu, piv)
+    lu, piv, perm = jax.lax.linalg.lu(jax.lax.stop_gradient(matrix))
+    return Factorisation(lu, piv, perm)
+
+
+def lu_solve(factors: Factorisation, b, *, transpose: bool = False):
+    """``A^-1 b`` (``A^-T b`` with ``transpose``) from ``P A = L U``: two LAPACK triangular
+    solves (``trsm``) and a row permutation, as ``jax.scipy.linalg.lu_solve`` does.
+
+    Not that function itself: LAPACK takes column-major matrices and JAX's arrays are
+    row-major, so XLA:CPU copies the N x N factors into LAPACK's layout in every compiled
+    program that solves with them (0.09 s at N = 4 352 on the 2-core box, for a triangular
+    solve that then takes 0.01 s with one right-hand side). Here the triangles are handed to
+    LAPACK as ``lu.T`` with the transpose flag set instead: the transpose of a row-major array
+    is the same memory read column-major, so XLA passes it as a bitcast
+    (``tests/test_lu_solve.py`` checks the compiled program). Measured (2026-12-18,
+    N = 4 352, best of 7, a program of one triangular solve): 0.094 -> 0.0105 s with one
+    right-hand side, 0.110 -> 0.025 s with 41; the results are equal to every bit.
+    """
+    lu_t = factors.lu.T          # L^T (unit upper) and U^T (lower), free in LAPACK's layout
+    x = b.reshape(b.shape[0], -1)
+    if not transpose:            # A x = b:  L U x = P b
+        x = x[factors.permutation]
+        x = jax.lax.linalg.triangular_solve(lu_t, x, left_side=True, lower=False,
+                                            transpose_a=True, unit_diagonal=True)
+        x = jax.lax.linalg.triangular_solve(lu_t, x, left_side=True, lower=True,
+                                            transpose_a=True)
+    else:                        # A^T x = b:  U^T L^T (P x) = b
+        x = jax.lax.linalg.triangular_solve(lu_t, x, left_side=True, lower=True)
+        x = jax.lax.linalg.triangular_solve(lu_t, x, left_side=True, lower=False,
+                                            unit_diagonal=True)
+        x = jnp.zeros_like(x).at[factors.permutation].set(x)
+    return x.reshape(b.shape)
 
 
 def linear_solve(matrix, factors: Factorisation, rhs):
@@ -264,10 +297,10 @@ def linear_solve(matrix, factors: Factorisation, rhs):
         return matrix @ x
 
     def solve(_, b):
-        return jsl.lu_solve((factors.lu, factors.pivots), b)
+        return lu_solve(factors, b)
 
     def transpose_solve(_, b):
-        return jsl.lu_solve((factors.lu, factors.pivots), b, trans=1)
+        return lu_solve(factors, b, transpose=True)
 
     return jax.lax.custom_linear_solve(matvec, rhs, solve, transpose_solve)
 
