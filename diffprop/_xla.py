@@ -9,9 +9,9 @@ each way; ``docs/design.md``, "Compile time and XLA's emitters", has the command
 
 * the design gradient of the ``--quick`` mesh compiles in 30.0 s instead of 48.7 s, its forward
   in 7.0 s instead of 11.5 s, and the gradient agrees to 1e-11 relative;
-* at the default mesh the compiled forward runs 5 % slower and the gradient 9 % slower, and
-  at PROPAN's panel counts the influence assembly 35 % slower (11.6 against 8.6 ns per pair)
-  while the fixed-wake open-water curve takes the same time (6.9 s).
+* at the default mesh the compiled forward runs 5 % slower and the gradient 9 % slower; at
+  PROPAN's panel counts the fixed-wake open-water curve takes the same time (6.9 s), and at
+  4 016 panels the design gradient took 20 % longer (16.8 against 14.0 s, a day apart).
 
 A command-line run, a test, a notebook cell or a design study of a few hundred gradients is
 compile-bound, so diffprop turns the classic emitters on when it is imported
