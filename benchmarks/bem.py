@@ -9,8 +9,9 @@ the default mesh. Reports, measured in one run on this machine:
 * ``compile_seconds``: first model build + first J minus the same work once compiled;
 * ``seconds_per_J`` (6-point curve J = 0.5 .. 1.1, pressure Kutta, wake pitch set per J as
   the case says), and ``curve_seconds``;
-* ``solve_seconds``: our LU factorisation + solve of the body matrix (jax.scipy), and
-  ``lapack_solve_seconds``: numpy.linalg.solve (LAPACK gesv) of a matrix of the same size;
+* ``solve_seconds``: our LU factorisation + solve of the body matrix (``solver.factorise``,
+  ``solver.linear_solve``), and ``lapack_solve_seconds``: numpy.linalg.solve (LAPACK gesv)
+  of the same matrix, each the best of 3 calls in alternation;
 * ``ns_per_panel_pair``: body + wake assembly wall time / (field points x all source and
   doublet panels of all blades, wake included);
 * ``peak_rss_mb``: peak resident memory of the process;
@@ -88,13 +89,16 @@ def main(argv=None) -> int:
     a = np.asarray(model.matrices.dipole)
     b = np.random.default_rng(0).normal(size=n)
     fac = jax.jit(lambda m, r: solver.linear_solve(m, solver.factorise(m), r))
+    # best of 3 each, alternated (a single call varied by 15 % on the shared box)
+    solve_s = lapack_s = float("inf")
     jax.block_until_ready(fac(model.matrices.dipole, b))
-    t = time.perf_counter()
-    jax.block_until_ready(fac(model.matrices.dipole, b))
-    solve_s = time.perf_counter() - t
-    t = time.perf_counter()
-    np.linalg.solve(a, b)
-    lapack_s = time.perf_counter() - t
+    for _ in range(3):
+        t = time.perf_counter()
+        jax.block_until_ready(fac(model.matrices.dipole, b))
+        solve_s = min(solve_s, time.perf_counter() - t)
+        t = time.perf_counter()
+        np.linalg.solve(a, b)
+        lapack_s = min(lapack_s, time.perf_counter() - t)
 
     out = {
         "mesh": "default" if args.quick else "PROPAN (40,40; hub 72x16; wake 160)",
