@@ -7,17 +7,17 @@ MLIR-based fusion emitters, its default since 2025, compile each kernel more slo
 classic loop emitters. Measured on the 2-core box (2026-12-18, jaxlib 0.10.2, one process
 each way; ``docs/design.md``, "Compile time and XLA's emitters", has the commands):
 
-* the design gradient of the ``--quick`` mesh compiles in 30.0 s instead of 48.7 s, its forward
-  in 7.0 s instead of 11.5 s, and the gradient agrees to 1e-11 relative;
+* the design gradient of the ``--quick`` mesh compiles in 30.0 s instead of 48.7 s (and agrees
+  to 1e-11 relative); at the default mesh the forward compiles in 7.0 s instead of 11.5 s;
 * at the default mesh the compiled forward runs 5 % slower and the gradient 9 % slower; at
   PROPAN's panel counts the fixed-wake open-water curve takes the same time (6.9 s), and at
   4 016 panels the design gradient took 20 % longer (16.8 against 14.0 s, a day apart).
 
-A command-line run, a test, a notebook cell or a design study of a few hundred gradients is
-compile-bound, so diffprop turns the classic emitters on when it is imported
-(``--xla_cpu_use_fusion_emitters=false`` appended to ``XLA_FLAGS``). Long optimisations on
-fine meshes that reuse one compiled program may prefer XLA's default:
-``DIFFPROP_XLA_EMITTERS=default`` before the import, or any value of that flag in
+A command-line run, a test, a notebook cell or a design study of up to about a hundred
+gradients at the default mesh is compile-bound, so diffprop turns the classic emitters on
+when it is imported (``--xla_cpu_use_fusion_emitters=false`` appended to ``XLA_FLAGS``).
+Long optimisations, and fine meshes, that reuse one compiled program may prefer XLA's
+default: ``DIFFPROP_XLA_EMITTERS=default`` before the import, or any value of that flag in
 ``XLA_FLAGS`` (a setting of the user's is never changed).
 
 XLA reads ``XLA_FLAGS`` once, when JAX first starts its backend, so the setting only takes
