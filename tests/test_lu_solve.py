@@ -14,19 +14,22 @@ from diffprop.bem import solver
 
 @pytest.mark.parametrize("n", [1, 6, 257])
 def test_equals_jax_scipy_lu_solve_to_the_bit(n):
-    """The same LAPACK triangular solves as jax.scipy.linalg.lu_solve, only with the factors
-    handed over transposed: the results are equal to every bit, for both transposes and for
-    vector and matrix right-hand sides, and solve the system to round-off."""
+    """The same LAPACK factorisation (of A^T) and triangular solves as jax.scipy.linalg's
+    lu_factor / lu_solve of A^T with the other ``trans``, only with the factors handed over
+    transposed: the results are equal to every bit, for both transposes and for vector and
+    matrix right-hand sides, and solve the system to round-off."""
     rng = np.random.default_rng(n)
     a = jnp.asarray(rng.standard_normal((n, n)) + 2.0 * np.eye(n))
     factors = solver.factorise(a)
-    lu, pivots = jsl.lu_factor(a)
+    lu, pivots = jsl.lu_factor(a.T)
+    np.testing.assert_array_equal(factors.lu, lu)
     for shape in ((n,), (n, 3)):
         b = jnp.asarray(rng.standard_normal(shape))
         for transpose in (False, True):
             x = solver.lu_solve(factors, b, transpose=transpose)
             assert x.shape == b.shape
-            np.testing.assert_array_equal(x, jsl.lu_solve((lu, pivots), b, trans=int(transpose)))
+            np.testing.assert_array_equal(
+                x, jsl.lu_solve((lu, pivots), b, trans=int(not transpose)))
             residual = (a.T if transpose else a) @ x - b
             assert float(jnp.abs(residual).max()) < 1e-11 * n
 
