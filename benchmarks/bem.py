@@ -28,7 +28,7 @@ import time
 
 import jax
 import numpy as np
-from _report import best_of, load_openwater, report
+from _report import best_of, interleaved_best_of, load_openwater, report
 
 import diffprop  # noqa: F401
 from diffprop.bem import influence, solver
@@ -90,15 +90,9 @@ def main(argv=None) -> int:
     b = np.random.default_rng(0).normal(size=n)
     fac = jax.jit(lambda m, r: solver.linear_solve(m, solver.factorise(m), r))
     # best of 3 each, alternated (a single call varied by 15 % on the shared box)
-    solve_s = lapack_s = float("inf")
-    jax.block_until_ready(fac(model.matrices.dipole, b))
-    for _ in range(3):
-        t = time.perf_counter()
-        jax.block_until_ready(fac(model.matrices.dipole, b))
-        solve_s = min(solve_s, time.perf_counter() - t)
-        t = time.perf_counter()
-        np.linalg.solve(a, b)
-        lapack_s = min(lapack_s, time.perf_counter() - t)
+    solves, _ = interleaved_best_of({"ours": lambda: fac(model.matrices.dipole, b),
+                                     "lapack": lambda: np.linalg.solve(a, b)}, repeats=3)
+    solve_s, lapack_s = solves["ours"].best, solves["lapack"].best
 
     out = {
         "mesh": "default" if args.quick else "PROPAN (40,40; hub 72x16; wake 160)",

@@ -41,6 +41,7 @@ def test_the_factors_reach_lapack_without_a_copy():
     n = 64
     a = jnp.asarray(np.random.default_rng(0).standard_normal((n, n)) + 2.0 * np.eye(n))
     factors = solver.factorise(a)
+    _, pivots = jsl.lu_factor(a.T)
     b = jnp.ones((n, 2))
 
     def square_copies(fn):
@@ -53,7 +54,7 @@ def test_the_factors_reach_lapack_without_a_copy():
     for transpose in (False, True):
         assert square_copies(lambda f, b, t=transpose: solver.lu_solve(f, b, transpose=t)) == []
     # the check can fail: the library's own solve does copy the square factors
-    assert square_copies(lambda f, b: jsl.lu_solve((f.lu, f.pivots), b)) != []
+    assert square_copies(lambda f, b: jsl.lu_solve((f.lu, pivots), b)) != []
 
 
 def test_linear_solve_gradient_against_finite_differences():

@@ -181,18 +181,16 @@ def _next_vertex(x):
     return jnp.roll(x, -1, axis=-1)
 
 
-def _polygon_moment(x, y, p, q, x1=None, y1=None):
+def _polygon_moment(x, y, x1, y1, p, q):
     """``int x^p y^q dA`` over the polygon with vertices ``(x, y)[..., k]`` (Green's theorem).
 
     ``p! q!/(p+q+2)! sum_k cr_k sum_ij C(i+j, i) C(p+q-i-j, p-i) x_k^i x_k+1^(p-i)
     y_k^j y_k+1^(q-j)`` with ``cr_k = x_k y_k+1 - x_k+1 y_k`` (e.g. Steger 1996, "On the
     calculation of arbitrary moments of polygons"); exact for any simple polygon.
-    ``x1, y1``: the next vertices, ``_next_vertex(x), _next_vertex(y)``, when the caller
-    already has them (each roll is its own slices and concatenation, and their transposes
-    in a gradient).
+    ``x1, y1``: the next vertices, ``_next_vertex(x), _next_vertex(y)``, rolled once by the
+    caller for all its moments (each roll is its own slices and concatenation, and their
+    transposes in a gradient).
     """
-    x1 = _next_vertex(x) if x1 is None else x1
-    y1 = _next_vertex(y) if y1 is None else y1
     cr = x * y1 - x1 * y
     acc = 0.0
     for i in range(p + 1):
@@ -221,18 +219,18 @@ def panel_geometry(corners) -> PanelGeometry:
     rel = corners - centre[..., None, :]
     xi = jnp.sum(rel * axis_l[..., None, :], axis=-1)
     eta = jnp.sum(rel * axis_m[..., None, :], axis=-1)
-    nxt = (_next_vertex(xi), _next_vertex(eta))
-    area = _polygon_moment(xi, eta, 0, 0, *nxt)
+    vertices = (xi, eta, _next_vertex(xi), _next_vertex(eta))
+    area = _polygon_moment(*vertices, 0, 0)
     safe_area = jnp.where(area != 0, area, 1.0)
-    cx = _polygon_moment(xi, eta, 1, 0, *nxt) / safe_area
-    cy = _polygon_moment(xi, eta, 0, 1, *nxt) / safe_area
+    cx = _polygon_moment(*vertices, 1, 0) / safe_area
+    cy = _polygon_moment(*vertices, 0, 1) / safe_area
     sx = xi - cx[..., None]  # corners about the area centroid
     sy = eta - cy[..., None]
-    nxt = (_next_vertex(sx), _next_vertex(sy))
-    q_ll = _polygon_moment(sx, sy, 2, 0, *nxt)
-    q_lm = _polygon_moment(sx, sy, 1, 1, *nxt)
-    q_mm = _polygon_moment(sx, sy, 0, 2, *nxt)
-    third = [_polygon_moment(sx, sy, 3 - k, k, *nxt) for k in range(4)]
+    vertices = (sx, sy, _next_vertex(sx), _next_vertex(sy))
+    q_ll = _polygon_moment(*vertices, 2, 0)
+    q_lm = _polygon_moment(*vertices, 1, 1)
+    q_mm = _polygon_moment(*vertices, 0, 2)
+    third = [_polygon_moment(*vertices, 3 - k, k) for k in range(4)]
     area_centroid = centre + cx[..., None] * axis_l + cy[..., None] * axis_m
     pairs = [(0, 1), (1, 2), (2, 3), (3, 0), (0, 2), (1, 3)]
     dist = jnp.stack([_safe_norm(corners[..., a, :] - corners[..., b, :]) for a, b in pairs])

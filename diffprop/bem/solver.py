@@ -248,8 +248,9 @@ def assemble_wake(body: BemBody, near: NearLists, panels=None):
 @pytree_dataclass
 class Factorisation:
     """LU of the **transposed** matrix, ``P A^T = L U`` (LAPACK ``getrf`` of ``A^T``): ``lu``
-    holds L (unit lower, below the diagonal) and U, ``pivots`` LAPACK's row interchanges,
-    ``permutation`` the same as a permutation of rows (``P b = b[permutation]``).
+    holds L (unit lower, below the diagonal) and U, ``permutation`` P as a permutation of
+    rows (``P b = b[permutation]``; LAPACK's row interchanges are not kept, nothing reads
+    them).
 
     Why ``A^T``: JAX's arrays are row-major and LAPACK's column-major, so the row-major
     buffer of ``A`` is LAPACK's ``A^T`` as it stands. ``jax.lax.linalg.lu(A)`` took 1.03 s
@@ -257,15 +258,14 @@ class Factorisation:
     ``lu_factor`` 0.95 s on a C-ordered array, 0.66 s on an F-ordered one). Partial pivoting
     of ``A^T`` is column pivoting of ``A``, as stable."""
     lu: jnp.ndarray
-    pivots: jnp.ndarray
     permutation: jnp.ndarray
 
 
 def factorise(matrix) -> Factorisation:
     """LU of the body matrix (of its transpose, :class:`Factorisation`), outside the
     differentiated path (used only to solve)."""
-    lu, piv, perm = jax.lax.linalg.lu(jax.lax.stop_gradient(matrix).T)
-    return Factorisation(lu, piv, perm)
+    lu, _, permutation = jax.lax.linalg.lu(jax.lax.stop_gradient(matrix).T)
+    return Factorisation(lu, permutation)
 
 
 def lu_solve(factors: Factorisation, b, *, transpose: bool = False):
