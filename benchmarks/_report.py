@@ -2,12 +2,15 @@
 stdout and optional JSON)."""
 
 import json
+import os
+import platform
 import resource
 import time
 import warnings
 from typing import Any, NamedTuple
 
 import jax
+import numpy as np
 
 from diffprop._xla import emitters_in_effect
 from diffprop.io.case import load_case
@@ -61,10 +64,55 @@ def interleaved_best_of(fns: dict, *args, repeats: int) -> tuple[dict, list]:
     return timings, rounds
 
 
+def cpu_model() -> str:
+    """The CPU's model name with its family and model numbers (Linux: the first processor of
+    /proc/cpuinfo; a virtual machine may name only the vendor's line, e.g. "AMD EPYC"), or
+    what ``platform`` says."""
+    fields = {}
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if not line.strip():
+                    break
+                key, _, value = line.partition(":")
+                fields[key.strip()] = value.strip()
+    except OSError:
+        pass
+    if "model name" not in fields:
+        return platform.processor() or platform.machine()
+    numbers = [f"{k} {fields[k]}" for k in ("cpu family", "model") if k in fields]
+    return fields["model name"] + (f" ({', '.join(numbers)})" if numbers else "")
+
+
+#: size of the box probe's LAPACK solve (:func:`box_description`)
+PROBE_SIZE = 2048
+
+
+def box_description(probe_size: int = PROBE_SIZE) -> dict:
+    """What ran a benchmark, for putting runs from different boxes or hours side by side.
+
+    ``cpu_model``, ``cpu_count``, ``load_average_1min`` (os.getloadavg at the end of the run),
+    and ``probe_lapack_seconds``: numpy.linalg.solve (LAPACK gesv) of a fixed random
+    ``probe_size`` system, best of 3. The shared 2-core box is not always as fast: on
+    2026-12-21 numpy's solve of the 4 352 PROPAN-size matrix took 1.05-1.83 s over an hour,
+    against 0.94-0.95 s on 2026-12-18 (docs/bem.md, Speed).
+    """
+    a = np.random.default_rng(0).normal(size=(probe_size, probe_size))
+    b = np.ones(probe_size)
+    walls = []
+    for _ in range(3):
+        t = time.perf_counter()
+        np.linalg.solve(a, b)
+        walls.append(time.perf_counter() - t)
+    return {"cpu_model": cpu_model(), "cpu_count": os.cpu_count(),
+            "load_average_1min": float(os.getloadavg()[0]),
+            f"probe_lapack_{probe_size}_seconds": min(walls)}
+
+
 def report(out: dict, json_path: str | None) -> None:
     # which XLA:CPU emitters compiled the programs (diffprop._xla): they change the compile
-    # and the run times
-    out = {**out, "xla_emitters": emitters_in_effect()}
+    # and the run times; and which box ran them, how loaded, how fast (box_description)
+    out = {**out, "xla_emitters": emitters_in_effect(), **box_description()}
     names = [f"{k}.{sub}" if isinstance(v, dict) else k
              for k, v in out.items() for sub in (v if isinstance(v, dict) else [None])]
     width = max(len(k) for k in names) + 2

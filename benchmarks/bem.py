@@ -8,10 +8,15 @@ the default mesh. Reports, measured in one run on this machine:
 
 * ``compile_seconds``: first model build + first J minus the same work once compiled;
 * ``seconds_per_J`` (6-point curve J = 0.5 .. 1.1, pressure Kutta, wake pitch set per J as
-  the case says), and ``curve_seconds``;
+  the case says), and ``curve_seconds``; ``prepare_seconds`` (the J-independent model build:
+  mesh, body matrices, LU) and ``curve_with_build_seconds``, their sum;
 * ``solve_seconds``: our LU factorisation + solve of the body matrix (``solver.factorise``,
   ``solver.linear_solve``), and ``lapack_solve_seconds``: numpy.linalg.solve (LAPACK gesv)
-  of the same matrix, each the best of 3 calls in alternation;
+  of the same matrix, each the best of 3 calls in alternation; ``curve_with_build_over_lapack``
+  is the curve with the build in units of that LAPACK solve, measured in the same run (the
+  10-s goal was 10.6 such solves on the 2026-12-18 box; the shared box's speed changes
+  from day to day and within an hour, docs/bem.md "Speed", and the report records the CPU,
+  the load and a LAPACK probe, ``_report.box_description``);
 * ``ns_per_panel_pair``: body + wake assembly wall time / (field points x all source and
   doublet panels of all blades, wake included);
 * ``peak_rss_mb``: peak resident memory of the process;
@@ -100,8 +105,10 @@ def main(argv=None) -> int:
         "wake_pitch": settings.wake_pitch, "kutta": settings.kutta,
         "compile_seconds": compile_s, "prepare_seconds": prepare_s,
         "seconds_per_J": float(np.mean(times)), "curve_seconds": curve_s,
+        "curve_with_build_seconds": prepare_s + curve_s,
         "solve_seconds": solve_s, "lapack_solve_seconds": lapack_s,
         "solve_over_lapack": solve_s / lapack_s,
+        "curve_with_build_over_lapack": (prepare_s + curve_s) / lapack_s,
         "assembly_seconds": asm_s, "ns_per_panel_pair": asm_s / pairs * 1e9,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
