@@ -490,12 +490,16 @@ def test_far_pass_custom_vjp_matches_autodiff():
         assert np.max(np.abs(x - y)) <= 1e-12 * max(np.max(np.abs(y)), 1e-300)
 
 
-def test_grouped_wake_far_pass_custom_vjp_matches_generic_ad(monkeypatch):
+@pytest.mark.parametrize("sliced", [False, True])
+def test_grouped_wake_far_pass_custom_vjp_matches_generic_ad(monkeypatch, sliced):
     """The many-group far pass (the wake's per-strip sums) has its own VJP, whose reverse pass
     runs in row blocks of about VJP_PAIRS_PER_BLOCK pairs whatever the forward chunk. With both
     sizes shrunk so that the forward has 3 chunks and the reverse 6 blocks (padding in
     both), the gradient of a weighted sum of D w.r.t. points and corners equals generic AD
-    of the plain kernels (``forward_mode_kernels``) to round-off (1e-12 relative)."""
+    of the plain kernels (``forward_mode_kernels``) to round-off (1e-12 relative). With
+    ``sliced`` the forward adds its 12 groups in 4 slices (``GROUPED_SLICES`` 8 does not
+    divide 12, so its half is taken) before the group sum: D equals the plain kernels' to
+    1e-14 of its largest entry, and so does the gradient."""
     rng = np.random.default_rng(5)
     groups, n = 12, 3                      # > _UNROLLED_GROUPS: the grouped path
     corners = jnp.asarray(rng.normal(size=(groups, n, 4, 3)) * 0.2
@@ -509,6 +513,12 @@ def test_grouped_wake_far_pass_custom_vjp_matches_generic_ad(monkeypatch):
 
     monkeypatch.setattr(inf, "VJP_PAIRS_PER_BLOCK", 2 * groups * n)
     monkeypatch.setattr(inf, "GROUPED_PAIRS_PER_CHUNK", 4 * groups * n)
+    monkeypatch.setattr(inf, "GROUPED_SLICE_MIN_PAIRS", 0 if sliced else 1 << 40)
+    assert inf._group_slices(groups, 11 * groups * n) == (4 if sliced else 1)
+    d_custom = inf.doublet_matrix(pts, corners, near=far_only)
+    with inf.forward_mode_kernels():
+        d_plain = inf.doublet_matrix(pts, corners, near=far_only)
+    assert float(jnp.max(jnp.abs(d_custom - d_plain))) <= 1e-14 * float(jnp.max(jnp.abs(d_plain)))
     custom = jax.grad(f, argnums=(0, 1))(pts, corners)
     with inf.forward_mode_kernels():
         plain = jax.grad(f, argnums=(0, 1))(pts, corners)

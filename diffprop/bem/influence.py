@@ -89,6 +89,15 @@ PAIRS_PER_CHUNK = 1 << 20
 #: matmul per chunk, which runs better with more rows; PROPAN-size wake far pass 0.45 s at
 #: 2^20 pairs per chunk, 0.35-0.37 s at 2^22)
 GROUPED_PAIRS_PER_CHUNK = 1 << 22
+#: the grouped (wake) far pass sums its groups in up to this many slices of whole groups
+#: inside one fused kernel before the group-sum matmul, when it has at least
+#: ``GROUPED_SLICE_MIN_PAIRS`` pairs: the (B, P / slices) intermediate and the matmul shrink
+#: by the slice count (PROPAN-size wake far pass, 4 352 points x 19 200 panels, best of 5
+#: alternated in one process, 2026-12-21: 0.575 s unsliced, 0.493 s in 2 slices, 0.366 s in
+#: 8, 1.24 s in 16; default-mesh compile 0.89 / 1.33 / 2.70 s for 1 / 2 / 8 slices, so small
+#: passes, where the pass costs little, keep one slice)
+GROUPED_SLICES = 8
+GROUPED_SLICE_MIN_PAIRS = 1 << 25
 #: row blocks of the grouped (wake) far pass' VJP, in pairs: its dozen (B, P) cotangent arrays
 #: of 2 MiB each stay near the 2 MiB-per-core L2 cache (wake VJP block 15 ns per pair at 2^18,
 #: 34 at 2^20; default-mesh design gradient 1.00 -> 0.95 s)
@@ -1108,6 +1117,9 @@ def _grouped_doublet_far(points, flat, groups, rows):
     """Far-form D of points ``(M, 3)`` (M a multiple of ``rows``) summed over ``groups`` groups
     of the panels (the wake strips), in forward chunks of ``rows`` points.
 
+    The forward adds the groups in ``_group_slices`` slices inside each chunk's fused kernel
+    before the group-sum matmul (``GROUPED_SLICES``).
+
     Custom VJP, independent of the forward chunking: the reverse pass recomputes the pairs in
     row blocks of about ``VJP_PAIRS_PER_BLOCK`` pairs (it materialises some fifteen (B, P)
     arrays, which the large forward chunks would push out of the cache), with the group sum's
@@ -1117,12 +1129,30 @@ def _grouped_doublet_far(points, flat, groups, rows):
     gradient 1.16 -> 1.37 s and the 4 000-panel one 6.8 -> 8.2 s.
     """
     m = points.shape[0]
+    p = flat[0].shape[0]
+    slices = _group_slices(groups, m * p)
+    per = p // slices
+    parts = [tuple(a[k * per:(k + 1) * per] for a in flat) for k in range(slices)]
 
     def block(pts):
-        return _group_sum(_far_pairs_forward(pts, flat)[1], groups)
+        # the slices' far forms added in one fused loop, (rows, P / slices), then the matmul
+        d = sum(_far_pairs_forward(pts, part)[1] for part in parts)
+        return _group_sum(d, groups // slices)
 
     out = jax.lax.map(block, points.reshape(m // rows, rows, 3))
     return out.reshape(m, out.shape[-1])
+
+
+def _group_slices(groups: int, pairs: int) -> int:
+    """How many slices of whole groups the grouped far pass adds before its group sum: the
+    largest of ``GROUPED_SLICES`` and its halves that divides ``groups``, or 1 below
+    ``GROUPED_SLICE_MIN_PAIRS`` pairs."""
+    if pairs < GROUPED_SLICE_MIN_PAIRS:
+        return 1
+    k = GROUPED_SLICES
+    while k > 1 and groups % k:
+        k //= 2
+    return max(k, 1)
 
 
 def _grouped_doublet_far_fwd(points, flat, groups, rows):
