@@ -22,7 +22,8 @@ the default mesh. Reports, measured in one run on this machine:
 * ``peak_rss_mb``: peak resident memory of the process;
 * with ``--profile``, ``stage_seconds``: compiled wall time of each stage (best of 3) at the
   last J of the curve: body far and near passes, LU, body and wake pair searches, wake far
-  and near passes, and the flow solve with the pressure Kutta.
+  and near passes, and the flow solve with the pressure Kutta; and the wake far pass with its
+  groups summed in one slice (``wake_far_unsliced``, best of 5 alternated with ``wake_far``).
 """
 
 from __future__ import annotations
@@ -130,15 +131,15 @@ def stage_seconds(model, point, j, owc, settings) -> dict:
     near_w = ow._wake_near(model, point.wake_nodes)
     groups_w = wake_corners.shape[0] * wake_corners.shape[1]
 
-    def far(groups, source):
+    def far(groups, source, slices=None):
         return jax.jit(lambda p, c: influence._far_matrices(
-            p, influence.panel_geometry(c.reshape(-1, 4, 3)), groups, source, None))
+            p, influence.panel_geometry(c.reshape(-1, 4, 3)), groups, source, None, slices))
 
     def near(source):
         return jax.jit(lambda p, c, n: influence._near_corrections(
             p, influence.panel_geometry(c.reshape(-1, 4, 3)), n, source, 1024))
 
-    far_b, far_w = far(body0.blades, True), far(groups_w, False)
+    far_b, far_w, far_w1 = far(body0.blades, True), far(groups_w, False), far(groups_w, False, 1)
     near_bf, near_wf = near(True), near(False)
     lu = jax.jit(solver.factorise)
     kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
@@ -150,12 +151,19 @@ def stage_seconds(model, point, j, owc, settings) -> dict:
         "body_lu": lambda: lu(model.matrices.dipole).lu,
         "body_pair_search": lambda: solver.body_near_pairs(body0).valid,
         "wake_far": lambda: far_w(pts, wake_corners),
+        "wake_far_unsliced": lambda: far_w1(pts, wake_corners),
         "wake_near": lambda: near_wf(pts, wake_corners, near_w),
         "wake_pair_search": lambda: ow._wake_near(model, point.wake_nodes).valid,
         "solve_with_wake": lambda: ow._solve_with_wake(
             model, point.wake_nodes, near_w, jj, owc.conditions, **kw)[1].thrust_coefficient,
     }
-    return {name: best_of(fn, repeats=3).best for name, fn in stages.items()}
+    out = {name: best_of(fn, repeats=3).best for name, fn in stages.items()
+           if not name.startswith("wake_far")}
+    # the wake far pass as run (its groups added in slices, influence.GROUPED_SLICES) and in
+    # one slice, alternated: the box's speed drifts within a run
+    walls, _ = interleaved_best_of({k: stages[k] for k in ("wake_far", "wake_far_unsliced")},
+                                   repeats=5)
+    return {**out, **{k: v.best for k, v in walls.items()}}
 
 if __name__ == "__main__":
     raise SystemExit(main())

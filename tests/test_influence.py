@@ -515,6 +515,9 @@ def test_grouped_wake_far_pass_custom_vjp_matches_generic_ad(monkeypatch, sliced
     monkeypatch.setattr(inf, "GROUPED_PAIRS_PER_CHUNK", 4 * groups * n)
     monkeypatch.setattr(inf, "GROUPED_SLICE_MIN_PAIRS", 0 if sliced else 1 << 40)
     assert inf._group_slices(groups, 11 * groups * n) == (4 if sliced else 1)
+    geom = inf.panel_geometry(corners.reshape(-1, 4, 3))
+    with pytest.raises(ValueError, match="slices = 5 must divide the 12 groups"):
+        inf._far_matrices(pts, geom, groups, False, None, slices=5)
     d_custom = inf.doublet_matrix(pts, corners, near=far_only)
     with inf.forward_mode_kernels():
         d_plain = inf.doublet_matrix(pts, corners, near=far_only)

@@ -1113,13 +1113,14 @@ def _far_doublet_pairs_bwd(res, g_d):
 _far_doublet_pairs.defvjp(_far_doublet_pairs_fwd, _far_doublet_pairs_bwd)
 
 
-@partial(jax.custom_vjp, nondiff_argnums=(2, 3))
-def _grouped_doublet_far(points, flat, groups, rows):
+@partial(jax.custom_vjp, nondiff_argnums=(2, 3, 4))
+def _grouped_doublet_far(points, flat, groups, rows, slices):
     """Far-form D of points ``(M, 3)`` (M a multiple of ``rows``) summed over ``groups`` groups
     of the panels (the wake strips), in forward chunks of ``rows`` points.
 
-    The forward adds the groups in ``_group_slices`` slices inside each chunk's fused kernel
-    before the group-sum matmul (``GROUPED_SLICES``).
+    The forward adds the groups in ``slices`` slices of whole groups (``slices`` divides
+    ``groups``; :func:`_group_slices` chooses it) inside each chunk's fused kernel before the
+    group-sum matmul (``GROUPED_SLICES``).
 
     Custom VJP, independent of the forward chunking: the reverse pass recomputes the pairs in
     row blocks of about ``VJP_PAIRS_PER_BLOCK`` pairs (it materialises some fifteen (B, P)
@@ -1131,7 +1132,6 @@ def _grouped_doublet_far(points, flat, groups, rows):
     """
     m = points.shape[0]
     p = flat[0].shape[0]
-    slices = _group_slices(groups, m * p)
     per = p // slices
     parts = [tuple(a[k * per:(k + 1) * per] for a in flat) for k in range(slices)]
 
@@ -1156,11 +1156,11 @@ def _group_slices(groups: int, pairs: int) -> int:
     return max(k, 1)
 
 
-def _grouped_doublet_far_fwd(points, flat, groups, rows):
-    return _grouped_doublet_far(points, flat, groups, rows), (points, flat)
+def _grouped_doublet_far_fwd(points, flat, groups, rows, slices):
+    return _grouped_doublet_far(points, flat, groups, rows, slices), (points, flat)
 
 
-def _grouped_doublet_far_bwd(groups, rows, res, g):
+def _grouped_doublet_far_bwd(groups, rows, slices, res, g):
     points, flat = res
     m, n = g.shape
     p = flat[0].shape[0]
@@ -1209,7 +1209,11 @@ def _default_batch(n_pairs_per_point, n_points, pairs_per_chunk=None):
     return int(max(1, min(n_points, chunk // max(1, n_pairs_per_point))))
 
 
-def _far_matrices(points, geom, groups, want_source, batch_size):
+def _far_matrices(points, geom, groups, want_source, batch_size, slices=None):
+    """Far-form ``(S, D)`` (M, N) of all pairs, summed over ``groups`` (S None unless
+    ``want_source``). ``slices``: for the grouped D-only pass, how many slices of whole
+    groups its forward adds before the group sum (default :func:`_group_slices`; it must
+    divide ``groups``)."""
     soa = _panel_soa(geom)
     m = points.shape[0]
     p = geom.area.shape[0]
@@ -1224,7 +1228,10 @@ def _far_matrices(points, geom, groups, want_source, batch_size):
     padded = jnp.concatenate([points, jnp.broadcast_to(points[:1], (pad, 3))]) if pad else points
 
     if grouped:
-        d = _grouped_doublet_far(padded, _flat_soa(soa), groups, b)
+        k = _group_slices(groups, nb * b * p) if slices is None else int(slices)
+        if k < 1 or groups % k:
+            raise ValueError(f"slices = {k} must divide the {groups} groups")
+        d = _grouped_doublet_far(padded, _flat_soa(soa), groups, b, k)
         return None, d[:m]
 
     if groups <= _UNROLLED_GROUPS:
