@@ -88,15 +88,17 @@ def cpu_model() -> str:
 PROBE_SIZE = 2048
 
 
-def box_description(probe_size: int = PROBE_SIZE) -> dict:
+def box_description(probe_size: int | None = None) -> dict:
     """What ran a benchmark, for putting runs from different boxes or hours side by side.
 
     ``cpu_model``, ``cpu_count``, ``load_average_1min`` (os.getloadavg at the end of the run),
-    and ``probe_lapack_seconds``: numpy.linalg.solve (LAPACK gesv) of a fixed random
-    ``probe_size`` system, best of 3. The shared 2-core box is not always as fast: on
-    2026-12-21 numpy's solve of the 4 352 PROPAN-size matrix took 1.05-1.83 s over an hour,
-    against 0.94-0.95 s on 2026-12-18 (docs/bem.md, Speed).
+    and ``probe_lapack_<N>_seconds``: numpy.linalg.solve (LAPACK gesv) of a fixed random
+    N x N system, best of 3 (N = ``probe_size``, default ``PROBE_SIZE``). The shared 2-core
+    box is not always as fast: on 2026-12-21 numpy's solve of the 4 352 PROPAN-size matrix
+    took 1.05-1.83 s for about an hour and 0.83-0.95 s later, as on 2026-12-18 (docs/bem.md,
+    Speed).
     """
+    probe_size = PROBE_SIZE if probe_size is None else int(probe_size)
     a = np.random.default_rng(0).normal(size=(probe_size, probe_size))
     b = np.ones(probe_size)
     walls = []

@@ -150,18 +150,16 @@ def stage_seconds(model, point, j, owc, settings) -> dict:
         "body_near": lambda: near_bf(pts, body_corners, near_b),
         "body_lu": lambda: lu(model.matrices.dipole).lu,
         "body_pair_search": lambda: solver.body_near_pairs(body0).valid,
-        "wake_far": lambda: far_w(pts, wake_corners),
-        "wake_far_unsliced": lambda: far_w1(pts, wake_corners),
         "wake_near": lambda: near_wf(pts, wake_corners, near_w),
         "wake_pair_search": lambda: ow._wake_near(model, point.wake_nodes).valid,
         "solve_with_wake": lambda: ow._solve_with_wake(
             model, point.wake_nodes, near_w, jj, owc.conditions, **kw)[1].thrust_coefficient,
     }
-    out = {name: best_of(fn, repeats=3).best for name, fn in stages.items()
-           if not name.startswith("wake_far")}
+    out = {name: best_of(fn, repeats=3).best for name, fn in stages.items()}
     # the wake far pass as run (its groups added in slices, influence.GROUPED_SLICES) and in
     # one slice, alternated: the box's speed drifts within a run
-    walls, _ = interleaved_best_of({k: stages[k] for k in ("wake_far", "wake_far_unsliced")},
+    walls, _ = interleaved_best_of({"wake_far": lambda: far_w(pts, wake_corners),
+                                    "wake_far_unsliced": lambda: far_w1(pts, wake_corners)},
                                    repeats=5)
     return {**out, **{k: v.best for k, v in walls.items()}}
 

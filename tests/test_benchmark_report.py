@@ -1,6 +1,7 @@
 """The benchmarks' shared report (benchmarks/_report.py): what it records about the box."""
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -11,25 +12,27 @@ import _report  # noqa: E402
 
 
 def test_box_description_names_the_cpu_and_times_a_probe():
-    """The probe is a real LAPACK solve: its time must be positive and finite, the CPU named,
-    the load a number (a small probe keeps the test cheap)."""
+    """The probe is a real LAPACK solve: its time is a positive, finite number (how long it
+    takes is the benchmarks' business, not asserted here), the CPU named, the load a number
+    (a small probe keeps the test cheap)."""
     box = _report.box_description(probe_size=64)
     assert isinstance(box["cpu_model"], str) and box["cpu_model"]
     assert box["cpu_count"] >= 1
     assert box["load_average_1min"] >= 0.0
-    assert 0.0 < box["probe_lapack_64_seconds"] < 10.0
+    probe = box["probe_lapack_64_seconds"]
+    assert isinstance(probe, float) and math.isfinite(probe) and probe > 0.0
 
 
 def test_report_writes_the_box_into_the_json(tmp_path, monkeypatch, capsys):
     """report() adds the emitters and the box to the caller's keys, prints every key and
     writes them all to the JSON."""
-    monkeypatch.setattr(_report.box_description, "__defaults__", (64,))   # a cheap probe
+    monkeypatch.setattr(_report, "PROBE_SIZE", 64)   # a cheap probe
     path = tmp_path / "out.json"
-    _report.report({"seconds": 1.5, "panels": 10}, str(path))
+    _report.report({"value": 1.5, "panels": 10}, str(path))
     data = json.loads(path.read_text())
     printed = capsys.readouterr().out
-    assert data["seconds"] == 1.5 and data["panels"] == 10
-    for key in ("seconds", "panels", "xla_emitters", "cpu_model", "cpu_count",
+    assert data["value"] == 1.5 and data["panels"] == 10
+    for key in ("value", "panels", "xla_emitters", "cpu_model", "cpu_count",
                 "load_average_1min", "probe_lapack_64_seconds"):
         assert key in data, key
         assert key in printed, key

@@ -1153,7 +1153,7 @@ def _group_slices(groups: int, pairs: int) -> int:
     k = GROUPED_SLICES
     while k > 1 and groups % k:
         k //= 2
-    return max(k, 1)
+    return k
 
 
 def _grouped_doublet_far_fwd(points, flat, groups, rows, slices):
