@@ -1,4 +1,4 @@
-"""The lifting line of the efficiency-bound check (benchmarks/lifting_line_bound.py) against
+"""The lifting line of the efficiency-bound check (benchmarks/studies/lifting_line_bound.py) against
 vortex-cylinder limits and momentum theory; docs/bem.md's "What efficiency the friction
 line allows" rests on it."""
 
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks" / "studies"))
 from lifting_line_bound import LiftingLine, helix_velocity, optimum, scaled  # noqa: E402
 
 

@@ -1,4 +1,4 @@
-"""The Biot-Savart segments of the lifting-line check (benchmarks/kutta_joukowski.py), against
+"""The Biot-Savart segments of the lifting-line check (benchmarks/studies/kutta_joukowski.py), against
 closed forms; the check's conclusions in docs/bem.md rest on them."""
 
 import sys
@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks" / "studies"))
 from kutta_joukowski import segment_velocity  # noqa: E402
 
 

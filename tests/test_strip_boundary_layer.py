@@ -1,4 +1,4 @@
-"""The integral boundary layer of the strip-drag check (benchmarks/strip_boundary_layer.py)
+"""The integral boundary layer of the strip-drag check (benchmarks/studies/strip_boundary_layer.py)
 against closed forms and flat-plate laws; docs/bem.md's "Is the torque gap friction?" rests on
 them."""
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks" / "studies"))
 from strip_boundary_layer import (  # noqa: E402
     head_h,
     head_h1,

@@ -55,16 +55,24 @@ class OpenWaterConditions:
     kinematic_viscosity    nu, m^2/s (used when ``reynolds_07R`` is None)
     reynolds_07R           if given: the section Reynolds number at 0.7 R, V_R(0.7R) c(0.7R)/nu,
                            held at this value at every J (nu is set accordingly)
-    friction_line          "ittc57" (default, fully turbulent ITTC-1957 line with Hoerner's
-                           form factor) or "ittc78" (the ITTC-1978 model-propeller section
-                           drag, for partly laminar model tests); ``bem.forces.section_friction``
+    friction_line          the strips' section drag C_D (``bem.forces.section_friction``):
+                           "ittc78" (default): the ITTC-1978 propeller method
+                           C_D = 2 (1 + 2 t/c) C_F, smooth-blade C_F = 0.044 Re^(-1/6)
+                           - 5 Re^(-2/3), or the rough-blade C_F = (1.89 + 1.62 log10(c/k_p))
+                           ^(-2.5) where ``Propeller.blade_roughness_m`` k_p > 0;
+                           "ittc57": the ITTC-1957 line with Hoerner's form factor (smooth,
+                           fully turbulent; the roughness is not used);
+                           "constant": C_D = ``section_drag`` at every radius
+    section_drag           the total section drag coefficient C_D (both sides) of the
+                           "constant" line, e.g. 0.008 (PROPAN); None for the other lines
     """
 
     shaft_speed_rps: float = 10.0
     density_kg_m3: float = 1000.0
     kinematic_viscosity: float = 1.14e-6
     reynolds_07R: float | None = None
-    friction_line: str = static_field(default="ittc57")
+    friction_line: str = static_field(default="ittc78")
+    section_drag: float | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -363,9 +371,10 @@ def section_reynolds(model: OpenWaterModel, advance_ratio, conditions: OpenWater
 def point_forces(model, flow, panels, advance_ratio, conditions, *, friction=True,
                  strip_friction=None):
     """KT, KQ, eta (``forces.propeller_forces``) of the flow on ``panels``: the pressure and,
-    with ``friction``, the strips' shear stress 0.5 rho V_R^2 C_F (1 + k) along the local flow.
-    ``strip_friction`` (MC,) replaces the friction line's C_F (1 + k) per strip (one side;
-    e.g. a boundary-layer drag C_D / 2, benchmarks/strip_boundary_layer.py)."""
+    with ``friction``, the strips' shear stress 0.5 rho V_R^2 C_D / 2 along the local flow
+    (C_D from ``conditions.friction_line`` with the strips' Re, t/c, chord and the propeller's
+    ``blade_roughness_m``). ``strip_friction`` (MC,) replaces the line's C_D / 2 per strip (one side;
+    e.g. a boundary-layer drag C_D / 2, benchmarks/studies/strip_boundary_layer.py)."""
     prop = model.propeller
     nb = model.mesh.blade_nodes
     n_blade = (nb.shape[0] - 1) * (nb.shape[1] - 1)
@@ -374,7 +383,10 @@ def point_forces(model, flow, panels, advance_ratio, conditions, *, friction=Tru
     if friction:
         vr = section_speed(model, advance_ratio, conditions)
         cf_k = (section_friction(section_reynolds(model, advance_ratio, conditions, vr),
-                                 model.strips.thickness_ratio, conditions.friction_line)
+                                 model.strips.thickness_ratio, conditions.friction_line,
+                                 chord_m=model.strips.chord_m,
+                                 roughness_m=prop.blade_roughness_m,
+                                 section_drag=conditions.section_drag)
                 if strip_friction is None else jnp.asarray(strip_friction, float))
         cf_panel = jnp.concatenate([jnp.tile(cf_k, nb.shape[0] - 1),
                                     jnp.zeros(n_total - n_blade)])

@@ -1,6 +1,6 @@
 """What efficiency a lifting line allows at DTMB 4119's loading (docs/bem.md, torque gap).
 
-    python benchmarks/lifting_line_bound.py [--J 0.833] [--KT 0.150] [--KT-inviscid 0.1569]
+    python benchmarks/studies/lifting_line_bound.py [--J 0.833] [--KT 0.150] [--KT-inviscid 0.1569]
         [--eta 0.7102] [--reynolds 1e6] [--circulation FILE.csv] [--strips 16]
         [--turns 40] [--per-turn 96] [--ultimate-wake] [--no-hub-image] [--json FILE]
 
@@ -41,13 +41,17 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import sys
+from pathlib import Path
 
 import numpy as np
-from _report import load_openwater
 from scipy.optimize import minimize
 
 from diffprop.bem.forces import section_friction
 from diffprop.io.tables import read_table
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/, for _report
+from _report import load_openwater  # noqa: E402
 
 
 @functools.cache

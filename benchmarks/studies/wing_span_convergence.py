@@ -1,7 +1,7 @@
 """Spanwise convergence of a lifting elliptic wing: our panel method against an independent
 vortex-lattice reference (docs/bem.md, "Radial convergence near a zero-chord tip").
 
-    python benchmarks/wing_span_convergence.py [--aspect-ratio 8] [--panel-strips 12,24,48,96]
+    python benchmarks/studies/wing_span_convergence.py [--aspect-ratio 8] [--panel-strips 12,24,48,96]
         [--vlm-strips 12,24,48,96,192,384] [--kutta linear pressure] [--json FILE]
 
 The propeller's radial mesh study (docs/bem.md) found KT falling by 2-3 % per doubling of the
@@ -10,7 +10,7 @@ radial strips, the outer span unloading. A blade with DTMB 4119's zero tip chord
 lifting-surface solution of that wing converges with spanwise refinement:
 
 * **panel**: our solver (``diffprop.bem.solver``) on the elliptic wing of
-  ``benchmarks/wing_drag.py`` (root chord 1, straight quarter-chord line, cosine spanwise
+  ``benchmarks/studies/wing_drag.py`` (root chord 1, straight quarter-chord line, cosine spanwise
   spacing over the whole span, NACA 66 mod t/c = 0.06 symmetric, 4 deg, 20 panels per side,
   flat wake along x);
 * **VLM**: a flat elliptic plate at 4 deg, 8 chordwise x N spanwise horseshoe vortices (bound

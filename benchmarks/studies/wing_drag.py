@@ -1,7 +1,7 @@
 """Pressure drag and Kutta-Joukowski ratio of a lifting elliptic wing (docs/bem.md, "Is the
 torque a pressure-integration error?").
 
-    python benchmarks/wing_drag.py [--panels 20,40] [--aspect-ratio 8]
+    python benchmarks/studies/wing_drag.py [--panels 20,40] [--aspect-ratio 8]
         [--sections 0.06,0.025,0 0.06,0,4] [--kutta pressure] [--json FILE]
 
 Elliptic planform (root chord 1, straight quarter-chord line, 20 cosine-spaced strips), the

@@ -1,7 +1,7 @@
 """Lifting-line check of the panel solution's forces (docs/bem.md, "Is the torque a
 pressure-integration error?").
 
-    python benchmarks/kutta_joukowski.py [--case dtmb4119] [--panels 20,24] [--J 0.5,0.833]
+    python benchmarks/studies/kutta_joukowski.py [--case dtmb4119] [--panels 20,24] [--J 0.5,0.833]
         [--lifting-line 0.25,0.5] [--wake aligned] [--kutta pressure] [--json FILE]
 
 The panel solver gives thrust and torque by pressure integration (paper eq. 8). This script
@@ -37,9 +37,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
+from pathlib import Path
 
 import numpy as np
-from _report import load_openwater
 
 import diffprop  # noqa: F401  (float64)
 from diffprop.bem import openwater as ow
@@ -47,6 +48,9 @@ from diffprop.bem import solver
 from diffprop.bem.kinematics import blade_rotations, inflow_velocity
 from diffprop.io.mesh_case import mesh_options
 from diffprop.io.output import atomic_write_text
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/, for _report
+from _report import load_openwater  # noqa: E402
 
 
 def segment_velocity_matrix(points, starts, ends, core=1e-9):

@@ -1,6 +1,6 @@
 """Mesh-convergence and tip-gridding study of the open-water solution (docs/bem.md).
 
-    python benchmarks/mesh_convergence.py [--case dtmb4119] [--meshes 20,16 40,32]
+    python benchmarks/studies/mesh_convergence.py [--case dtmb4119] [--meshes 20,16 40,32]
         [--J 0.5,0.833] [--tip 1.0] [--radial-spacing cosine half-cosine]
         [--reynolds 1e6 ...] [--friction-line ittc78] [--le-exponent 1.5]
         [--kutta linear] [--wake undisturbed] [--tip-closure-span 0.05]
@@ -19,16 +19,20 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
-from _report import load_openwater
 
 import diffprop  # noqa: F401  (float64)
 from diffprop.bem import openwater as ow
 from diffprop.bem import solver
 from diffprop.bem.solver import KUTTA_CONDITIONS
 from diffprop.geometry.mesh import MeshOptions
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/, for _report
+from _report import load_openwater  # noqa: E402
 
 
 def main(argv=None):

@@ -1,7 +1,7 @@
 """Strip boundary-layer check of the friction correction (docs/bem.md, "Is the torque gap
 friction?").
 
-    python benchmarks/strip_boundary_layer.py [--case dtmb4119] [--panels 20,24]
+    python benchmarks/studies/strip_boundary_layer.py [--case dtmb4119] [--panels 20,24]
         [--J 0.5,0.7,0.833,0.9,1.0,1.1] [--json FILE]
 
 The solver's viscous correction is a strip friction line (ITTC-57 C_F at the strip Reynolds
@@ -46,9 +46,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
-from _report import load_openwater
 from scipy.integrate import cumulative_trapezoid, solve_ivp
 from scipy.interpolate import PchipInterpolator
 
@@ -59,6 +59,9 @@ from diffprop.bem import solver
 from diffprop.bem.forces import section_friction
 from diffprop.io.mesh_case import mesh_options
 from diffprop.io.output import atomic_write_text
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/, for _report
+from _report import load_openwater  # noqa: E402
 
 H_SEPARATION = 2.4          # Head's method: turbulent separation at H of about 2.4 (White 6-8)
 H_TRANSITION = 1.4          # shape factor of a young turbulent layer
