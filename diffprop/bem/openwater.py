@@ -38,7 +38,12 @@ from diffprop.bem.forces import (
     propeller_forces,
     section_friction,
 )
-from diffprop.bem.kinematics import inflow_velocity, section_speed_squared
+from diffprop.bem.kinematics import (
+    inflow_velocity,
+    radial_inflow_velocity,
+    relative_tangential_speed,
+    section_speed_squared,
+)
 from diffprop.geometry import mesh as mesh_mod
 from diffprop.geometry import wake as wake_mod
 from diffprop.geometry.panels import safe_norm
@@ -218,27 +223,52 @@ def smooth_max(a, b, width):
     return 0.5 * (a + b + jnp.sqrt((a - b) ** 2 + width**2))
 
 
-def undisturbed_wake_pitch(model: OpenWaterModel, advance_ratio, floor: float):
+def radial_inflow_of(conditions):
+    """The :class:`~diffprop.bem.kinematics.RadialInflow` that behind-hull conditions carry
+    (``diffprop.bem.behind.BehindConditions.inflow``), or None: the uniform V_A = J n D of
+    open water, whose code path is then unchanged."""
+    return getattr(conditions, "inflow", None)
+
+
+def undisturbed_wake_pitch(model: OpenWaterModel, advance_ratio, floor: float, inflow=None,
+                           shaft_speed_rps=None):
     """P_w = smooth max(J D, floor * P(r)) at the trailing-edge node radii, as a (near,
-    ultimate) pair (2, MC+1) of equal rows."""
+    ultimate) pair (2, MC+1) of equal rows. With a radial ``inflow`` (behind the hull) the
+    hydrodynamic pitch of the local inflow, 2 pi r v_x(r) / V_T(r) (V_T = omega r - rotation
+    v_t, ``kinematics.relative_tangential_speed``), which is J D for a uniform one."""
     d = model.propeller.diameter_m
-    p = smooth_max(advance_ratio * d + 0.0 * model.blade_pitch_nodes_m,
-                   floor * model.blade_pitch_nodes_m, 0.02 * d)
+    if inflow is None:
+        hydro = advance_ratio * d + 0.0 * model.blade_pitch_nodes_m
+    else:
+        r = model.mesh.node_r_m
+        vx, vt = inflow.at(r)
+        hydro = 2.0 * jnp.pi * r * vx / relative_tangential_speed(
+            r, vt, shaft_speed_rps, model.mesh.rotation)
+    p = smooth_max(hydro, floor * model.blade_pitch_nodes_m, 0.02 * d)
     return jnp.stack([p, p])
 
 
 def aligned_wake_pitch(model: OpenWaterModel, flow: solver.FlowSolution, advance_ratio,
-                       shaft_speed_rps, floor: float):
+                       shaft_speed_rps, floor: float, inflow=None):
     """Near- and ultimate-wake pitch (2, MC+1) from the mean induced velocity of the computed
     circulation (module docstring): at the blade u_t = Z Gamma / (4 pi r) and u_a from
     u_a (V_A + u_a) = u_t (omega r - u_t); in the ultimate wake both are doubled and, with the
     mesh option ``wake_ultimate_pitch = "mean"`` (default), replaced by their r dr-weighted
-    mean (a radius-varying ultimate pitch shears and folds the far sheet)."""
+    mean (a radius-varying ultimate pitch shears and folds the far sheet).
+
+    With a radial ``inflow`` (behind the hull) V_A and omega r become the strip's local v_x(r)
+    and V_T(r) = omega r - rotation v_t(r) (``kinematics.relative_tangential_speed``): the
+    same lifting-line relations in the local inflow (Kerwin & Lee 1978, the wake-adapted
+    lifting line)."""
     prop = model.propeller
     n, d = shaft_speed_rps, prop.diameter_m
-    va = advance_ratio * n * d
     r = model.strips.radius_m
-    omega_r = 2.0 * jnp.pi * n * r
+    if inflow is None:
+        va = advance_ratio * n * d
+        omega_r = 2.0 * jnp.pi * n * r
+    else:
+        va, vt = inflow.at(r)
+        omega_r = relative_tangential_speed(r, vt, n, model.mesh.rotation)
     # Prandtl's tip factor F (Glauert's form, undisturbed hydrodynamic pitch angle): the
     # sheet itself moves with the circumferential-mean induced velocity divided by F
     # (Goldstein), which stays finite where Gamma -> 0 at the tip (strip centres: r < R).
@@ -296,8 +326,11 @@ def _flow(model, body, panels, w, advance_ratio, conditions, *, kutta, tolerance
           max_iterations, dissipation=solver.KUTTA_DISSIPATION):
     prop = model.propeller
     n, d = conditions.shaft_speed_rps, prop.diameter_m
-    va = advance_ratio * n * d
-    inflow = inflow_velocity(panels.centroids, va, n, model.mesh.rotation)
+    radial = radial_inflow_of(conditions)
+    if radial is None:
+        inflow = inflow_velocity(panels.centroids, advance_ratio * n * d, n, model.mesh.rotation)
+    else:
+        inflow = radial_inflow_velocity(panels.centroids, radial, n, model.mesh.rotation)
     return solver.solve_flow(body, model.matrices, model.factors, inflow, w,
                              density=conditions.density_kg_m3, kutta=kutta,
                              tolerance=tolerance, max_iterations=max_iterations,
@@ -346,10 +379,15 @@ _solve_with_wake = jax.jit(solve_with_wake,
 def section_speed(model: OpenWaterModel, advance_ratio, conditions: OpenWaterConditions,
                   radius_m=None):
     """V_R(r) = sqrt(V_A^2 + (2 pi n r)^2) (paper eq. 7), m/s, per strip (default) or at
-    ``radius_m``."""
+    ``radius_m``; behind the hull (``conditions.inflow``) V_R^2 = v_x(r)^2 + V_T(r)^2 with
+    V_T = omega r - rotation v_t(r) (``kinematics.relative_tangential_speed``)."""
     n = conditions.shaft_speed_rps
-    va = advance_ratio * n * model.propeller.diameter_m
     r = model.strips.radius_m if radius_m is None else radius_m
+    radial = radial_inflow_of(conditions)
+    if radial is not None:
+        vx, vt = radial.at(r)
+        return jnp.sqrt(vx**2 + relative_tangential_speed(r, vt, n, model.mesh.rotation)**2)
+    va = advance_ratio * n * model.propeller.diameter_m
     return jnp.sqrt(section_speed_squared(r, va, n))
 
 
@@ -373,8 +411,8 @@ def point_forces(model, flow, panels, advance_ratio, conditions, *, friction=Tru
     """KT, KQ, eta (``forces.propeller_forces``) of the flow on ``panels``: the pressure and,
     with ``friction``, the strips' shear stress 0.5 rho V_R^2 C_D / 2 along the local flow
     (C_D from ``conditions.friction_line`` with the strips' Re, t/c, chord and the propeller's
-    ``blade_roughness_m``). ``strip_friction`` (MC,) replaces the line's C_D / 2 per strip (one side;
-    e.g. a boundary-layer drag C_D / 2, benchmarks/studies/strip_boundary_layer.py)."""
+    ``blade_roughness_m``). ``strip_friction`` (MC,) replaces the line's C_D / 2 per strip
+    (one side; e.g. a boundary-layer drag C_D / 2, benchmarks/studies/strip_boundary_layer.py)."""
     prop = model.propeller
     nb = model.mesh.blade_nodes
     n_blade = (nb.shape[0] - 1) * (nb.shape[1] - 1)
