@@ -6,18 +6,29 @@ Pressure (paper eq. 8, with the sign convention of docs/architecture.md):
 Viscous correction (ITTC-style strip friction, Carlton 2007 ch. 6; the approach of PSF-2 and
 PROPAN): each blade panel carries a wall shear stress along the local surface flow
 
-    tau_i = 0.5 rho V_R(r)^2 C_F(Re_s) (1 + k_s) V_i / |V_i|,
-    C_F = 0.075 / (log10 Re_s - 2)^2                      (ITTC-1957 line)
-    k_s = 2 (t/c) + 60 (t/c)^4                           (Hoerner's section form factor)
+    tau_i = 0.5 rho V_R(r)^2 (C_D(r) / 2) V_i / |V_i|
 
-(or, with ``friction_line = "ittc78"``, the ITTC-1978 model-propeller section drag,
-:func:`ittc78_section_friction`) with Re_s = V_R(r) c(r) / nu the section Reynolds number (V_R^2
-= V_A^2 + (2 pi n r)^2, the paper's eq. 7) of the strip. The magnitude uses the section's inflow
-speed V_R, not the local surface speed |V_i|: Hoerner's form factor is the ratio of a section's
-profile drag to the flat-plate friction at the SAME free-stream speed, so it already contains
-the supervelocities (scaling by |V_i|^2 as well counted them twice: +6 % in the friction torque
-of DTMB 4119 at J = 0.833). The hub carries no friction (in open water its drag is not part of
-the blade thrust and behind the hull it belongs to the hull).
+with C_D the section drag of the strip (both sides; each side carries half), V_R^2 =
+V_A^2 + (2 pi n r)^2 the section inflow speed (the paper's eq. 7) and Re_s = V_R(r) c(r) / nu
+the strip's Reynolds number. The section drag comes from the friction line
+(``OpenWaterConditions.friction_line``; the lines are in :mod:`diffprop.fluid.friction_lines`):
+
+* ``"ittc78"`` (default): the ITTC-1978 propeller method (ITTC 7.5-02-03-01.4),
+  C_D = 2 (1 + 2 t/c) C_F with the smooth-blade C_F = 0.044 Re_s^(-1/6) - 5 Re_s^(-2/3),
+  or, where the blade has a roughness k_p > 0 (``Propeller.blade_roughness_m``), the
+  rough-blade C_F = (1.89 + 1.62 log10(c / k_p))^(-2.5);
+* ``"ittc57"``: C_D = 2 (1 + k_s) C_F with the ITTC-1957 line C_F = 0.075 / (log10 Re_s - 2)^2
+  and Hoerner's section form factor k_s = 2 (t/c) + 60 (t/c)^4 (a smooth, fully turbulent
+  line; the roughness is not used);
+* ``"constant"``: a given C_D (``OpenWaterConditions.section_drag``) at every radius, as
+  PROPAN's strip drag (e.g. 0.008).
+
+The magnitude uses the section's inflow speed V_R, not the local surface speed |V_i|: the form
+factor is the ratio of a section's profile drag to the flat-plate friction at the SAME
+free-stream speed, so it already contains the supervelocities (scaling by |V_i|^2 as well
+counted them twice: +6 % in the friction torque of DTMB 4119 at J = 0.833). The hub carries no
+friction (in open water its drag is not part of the blade thrust and behind the hull it
+belongs to the hull).
 Thrust toward -x (forward), torque the shaft torque (positive for a working propeller):
     T = -F_x,   Q = rotation * M_x,
     KT = T / (rho n^2 D^4),  KQ = Q / (rho n^2 D^5),  eta = J KT / (2 pi KQ)     (eq. 9)
@@ -25,10 +36,16 @@ Thrust toward -x (forward), torque the shaft torque (positive for a working prop
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 
 from diffprop._pytree import pytree_dataclass
-from diffprop.hull.friction import ittc57_friction_coefficient
+from diffprop.fluid.friction_lines import (
+    ittc57_friction_coefficient,
+    ittc78_friction_coefficient,
+    ittc78_smooth_friction_coefficient,
+    propeller_section_drag,
+)
 
 
 def _safe_norm(v, eps=1e-30):
@@ -44,8 +61,8 @@ def section_form_factor(thickness_chord_ratio):
 
 
 def friction_traction(velocity, density, friction_factor, reference_speed):
-    """Wall shear stress vector on each panel (Pa): 0.5 rho V_R^2 C_F (1 + k) along the
-    local flow direction V / |V| (``friction_factor`` C_F (1 + k) per panel, from
+    """Wall shear stress vector on each panel (Pa): 0.5 rho V_R^2 (C_D / 2) along the
+    local flow direction V / |V| (``friction_factor`` C_D / 2 per panel, from
     :func:`section_friction`; ``reference_speed`` V_R per panel, m/s)."""
     speed = _safe_norm(velocity)
     unit = velocity / jnp.where(speed > 0, speed, 1.0)[..., None]
@@ -53,43 +70,46 @@ def friction_traction(velocity, density, friction_factor, reference_speed):
     return magnitude[..., None] * unit
 
 
-FRICTION_LINES = ("ittc57", "ittc78")
+#: friction lines of ``OpenWaterConditions.friction_line``; the first is the default
+FRICTION_LINES = ("ittc78", "ittc57", "constant")
 
 
-def strip_friction_coefficient(section_reynolds):
-    """ITTC-1957 C_F at the strip Reynolds numbers."""
-    return ittc57_friction_coefficient(section_reynolds)
+def _is_zero(value) -> bool:
+    """True where ``value`` is a concrete zero (False for a tracer or anything else)."""
+    try:
+        return float(value) == 0.0
+    except (TypeError, jax.errors.ConcretizationTypeError):
+        return False
 
 
-def ittc78_section_friction(section_reynolds):
-    """Per-side friction coefficient of the ITTC-1978 model-propeller section drag.
+def section_friction(section_reynolds, thickness_chord_ratio, line: str = "ittc78", *,
+                     chord_m=None, roughness_m=0.0, section_drag=None):
+    """The strips' per-side coefficient C_D / 2, for the shear stress 0.5 rho V_R^2 C_D / 2
+    on each side (module docstring).
 
-    The ITTC-78 performance prediction method (ITTC Recommended Procedure 7.5-02-03-01.4)
-    gives a model blade section the drag C_D = 2 (1 + 2 t/c) [0.044 / Re^(1/6) - 5 / Re^(2/3)],
-    a line for the partly laminar boundary layers of model propellers at Re ~ 1e5 .. 1e7
-    (at Re = 1e6 it is 0.0039 per side, 17 % below ITTC-57's 0.0047). This returns the
-    bracket (one side); the form factor is 1 + 2 t/c (:func:`section_friction`). The bracket
-    is positive for Re > 1.3e4; below 2e4 (only the last strip of a zero-chord tip can get
-    there) the argument is held at 2e4 to keep values and gradients finite.
+    ``line``: "ittc78" (default): (1 + 2 t/c) C_F with the ITTC-1978 smooth line, or the rough
+    line where ``roughness_m`` k_p > 0 (which needs the strips' ``chord_m``);
+    "ittc57": C_F (1 + k_s) with the ITTC-1957 line and Hoerner's form factor (roughness not
+    used); "constant": ``section_drag`` / 2 at every strip (``section_drag`` is the total C_D
+    of both sides). ``roughness_m`` may be traced (a leaf of the propeller): both ITTC-78
+    branches are finite, so the selection has finite gradients.
     """
-    rn = jnp.asarray(section_reynolds, dtype=float)
-    rn_safe = jnp.where(rn > 2e4, rn, 2e4)
-    return 0.044 * rn_safe ** (-1.0 / 6.0) - 5.0 * rn_safe ** (-2.0 / 3.0)
-
-
-def section_friction(section_reynolds, thickness_chord_ratio, line: str = "ittc57"):
-    """The strips' C_F (1 + k) for the shear stress 0.5 rho V_R^2 C_F (1 + k) on each side.
-
-    ``line``: "ittc57" (default): the ITTC-1957 line with Hoerner's form factor (module
-    docstring); "ittc78": the ITTC-1978 model-propeller section drag,
-    :func:`ittc78_section_friction` with 1 + k = 1 + 2 t/c.
-    """
-    if line == "ittc57":
-        return (strip_friction_coefficient(section_reynolds)
-                * section_form_factor(thickness_chord_ratio))
     if line == "ittc78":
-        return (ittc78_section_friction(section_reynolds)
-                * (1.0 + 2.0 * jnp.asarray(thickness_chord_ratio)))
+        if chord_m is None:
+            if not _is_zero(roughness_m):
+                raise ValueError("the ITTC-78 rough-blade line needs chord_m")
+            cf = ittc78_smooth_friction_coefficient(section_reynolds)
+        else:
+            cf = ittc78_friction_coefficient(section_reynolds, chord_m, roughness_m)
+        return 0.5 * propeller_section_drag(cf, thickness_chord_ratio)
+    if line == "ittc57":
+        return (ittc57_friction_coefficient(section_reynolds)
+                * section_form_factor(thickness_chord_ratio))
+    if line == "constant":
+        if section_drag is None:
+            raise ValueError('friction line "constant" needs section_drag (the section C_D)')
+        shape = jnp.broadcast_shapes(jnp.shape(section_reynolds), jnp.shape(thickness_chord_ratio))
+        return jnp.full(shape, 0.5) * jnp.asarray(section_drag, dtype=float)
     raise ValueError(f"friction line must be one of {FRICTION_LINES}, got {line!r}")
 
 

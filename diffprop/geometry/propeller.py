@@ -37,11 +37,19 @@ class BladeTable:
 
 @pytree_dataclass
 class Propeller:
-    """A propeller: main dimensions (leaves) plus discrete choices (static)."""
+    """A propeller: main dimensions (leaves) plus discrete choices (static).
+
+    blade_roughness_m   equivalent sand roughness k_p of the blade surface, m; 0 (default) is
+                        a smooth (model) blade. The ITTC-1978 strip friction uses its rough-
+                        blade line C_F = (1.89 + 1.62 log10(c / k_p))^(-2.5) where k_p > 0
+                        (:mod:`diffprop.bem.forces`); 30e-6 m is the ITTC standard for a
+                        full-scale propeller.
+    """
 
     table: BladeTable
     diameter_m: jnp.ndarray
     hub_radius_ratio: jnp.ndarray
+    blade_roughness_m: jnp.ndarray = 0.0
     blades: int = static_field(default=3)
     rotation: int = static_field(default=1)          # +1 right-handed, -1 left-handed
     thickness_form: str = static_field(default="naca66mod")

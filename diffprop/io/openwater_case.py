@@ -7,8 +7,15 @@
     advance_ratios = [0.5, 0.7]     # default J list for `diffprop openwater`
     shaft_depth_m = 0.5             # shaft-axis depth below the free surface (cavitation)
     atmospheric_pressure_Pa = 101325.0
-    friction_line = "ittc57"        # strip friction: "ittc57" (fully turbulent, default) or
-                                    # "ittc78" (ITTC-1978 model-propeller section drag)
+    friction_line = "ittc78"        # strip section drag (bem/forces.py):
+                                    #   "ittc78" (default): ITTC-1978 propeller method,
+                                    #     C_D = 2 (1 + 2 t/c) C_F; smooth-blade C_F, or the
+                                    #     rough-blade one where [propeller] blade_roughness_m > 0
+                                    #   "ittc57": ITTC-1957 line with Hoerner's form factor
+                                    #     (smooth; needs blade_roughness_m = 0)
+                                    #   "constant": C_D = section_drag at every radius
+    section_drag = 0.008            # total section C_D (both sides), 0 .. 0.05; only with
+                                    # (and required by) friction_line = "constant"
 
 ``[bem]`` (all optional): ``kutta = "pressure" | "linear"``, ``wake_pitch = "aligned" |
 "undisturbed"``, ``wake_pitch_floor`` (fraction of the blade pitch, 0.05 .. 1).
@@ -28,6 +35,8 @@ from diffprop.io.case import Case
 from diffprop.io.hull_case import load_water
 
 DEFAULT_ADVANCE_RATIOS = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+DEFAULT_FRICTION_LINE = FRICTION_LINES[0]          # "ittc78"
+MAX_SECTION_DRAG = 0.05
 
 
 @dataclass(frozen=True)
@@ -40,7 +49,8 @@ class OpenWaterCase:
 
 def load_openwater_case(case: Case) -> OpenWaterCase:
     water = load_water(case) if case.has("water") else water_properties("fresh", 15.0)
-    shaft, re07, js, cav, line = 10.0, None, DEFAULT_ADVANCE_RATIOS, None, "ittc57"
+    shaft, re07, js, cav = 10.0, None, DEFAULT_ADVANCE_RATIOS, None
+    line, drag = DEFAULT_FRICTION_LINE, None
     cond = case.data.get("conditions", {}).get("openwater")
     if cond is not None:
         sec = case.section("conditions").sub("openwater")
@@ -59,7 +69,14 @@ def load_openwater_case(case: Case) -> OpenWaterCase:
             js = tuple(float(v) for v in values)
         depth = sec.number("shaft_depth_m", default=None, gt=0.0, le=1e4)
         patm = sec.number("atmospheric_pressure_Pa", default=101325.0, ge=0.0, le=1e7)
-        line = sec.choice("friction_line", FRICTION_LINES, default="ittc57")
+        line = sec.choice("friction_line", FRICTION_LINES, default=DEFAULT_FRICTION_LINE)
+        drag = sec.number("section_drag", default=None, ge=0.0, le=MAX_SECTION_DRAG)
+        if drag is not None and line != "constant":
+            raise sec.error("section_drag", f"is used only with friction_line = 'constant' "
+                                            f"(got friction_line = {line!r})")
+        if drag is None and line == "constant":
+            raise sec.error("section_drag", f"is required by friction_line = 'constant' "
+                                            f"(allowed: 0 .. {MAX_SECTION_DRAG:g})")
         if depth is not None:
             cav = CavitationConditions(shaft_depth_m=depth, atmospheric_pressure_Pa=patm,
                                        vapour_pressure_Pa=float(water.vapour_pressure_Pa))
@@ -69,7 +86,8 @@ def load_openwater_case(case: Case) -> OpenWaterCase:
     conditions = OpenWaterConditions(
         shaft_speed_rps=shaft, density_kg_m3=float(water.density_kg_m3),
         kinematic_viscosity=float(water.kinematic_viscosity_m2_s), reynolds_07R=re07,
-        friction_line=line)
+        friction_line=line, section_drag=drag)
+    _check_roughness_line(case, line)
     settings = SolverSettings()
     if case.has("bem"):
         b = case.section("bem")
@@ -80,6 +98,19 @@ def load_openwater_case(case: Case) -> OpenWaterCase:
         )
         b.finish()
     return OpenWaterCase(conditions, settings, cav, js)
+
+
+def _check_roughness_line(case: Case, line: str) -> None:
+    """A rough blade ([propeller] blade_roughness_m > 0) needs the ITTC-78 line: the other
+    lines have no roughness term, and silently ignoring it would hide the choice. (The key's
+    own range is checked by :func:`diffprop.io.propeller.load_propeller`.)"""
+    roughness = case.data.get("propeller", {}).get("blade_roughness_m", 0.0)
+    if (isinstance(roughness, (int, float)) and not isinstance(roughness, bool)
+            and roughness > 0.0 and line != "ittc78"):
+        raise CaseError(
+            f"{case.file}: [propeller] blade_roughness_m = {roughness:g} is used only by "
+            f"friction_line = 'ittc78' ([conditions.openwater] friction_line = {line!r}); "
+            f"set blade_roughness_m = 0 or friction_line = 'ittc78'")
 
 
 # keys of [conditions.openwater] read by other stages (none yet)

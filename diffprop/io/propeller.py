@@ -12,6 +12,9 @@ Keys (``[propeller]``; unknown keys are errors)::
     blade_table      = "dtmb4119.csv"    # relative to the case file
     rake_deg         = 0.0               # optional linear rake angle, -45 .. 45 deg
     measured_openwater = "x.csv"         # optional: measured open-water data (used later)
+    blade_roughness_m = 0.0              # optional: blade roughness k_p, m, 0 .. 1e-3; 0 (default)
+                                         # = smooth; > 0 selects the ITTC-1978 rough-blade
+                                         # friction line (30e-6 is the ITTC full-scale value)
 
 CSV columns: ``r_R, c_D, P_D, skew_deg`` required; ``rake_D`` (default 0); thickness as ``t_D``
 or ``t_c`` (one required; if both, they must agree to ``|t_D - t_c c_D| <= 1e-5 + 1e-3 |t_D|``,
@@ -44,11 +47,14 @@ __all__ = ["PROPELLER_KEYS", "load_propeller", "read_blade_table", "validate_bla
 THICKNESS_FORMS = ("naca66mod", "naca4", "elliptic")
 MEANLINES = ("a=0.8", "a=0.8mod", "naca4", "parabolic", "none")
 PROPELLER_KEYS = ("name", "blades", "diameter_m", "hub_radius_ratio", "rotation",
-                  "thickness_form", "meanline", "blade_table", "rake_deg", "measured_openwater")
+                  "thickness_form", "meanline", "blade_table", "rake_deg", "measured_openwater",
+                  "blade_roughness_m")
 
 REQUIRED_COLUMNS = ("r_R", "c_D", "P_D", "skew_deg")
 OPTIONAL_COLUMNS = ("rake_D", "t_D", "t_c", "f_c", "f_D")
 MIN_STATIONS = 3
+#: upper end of ``blade_roughness_m`` (1 mm: a heavily fouled blade; the ITTC standard is 30e-6)
+MAX_BLADE_ROUGHNESS_M = 1e-3
 _AGREE_ABS = 1e-5
 _AGREE_REL = 1e-3
 
@@ -178,6 +184,7 @@ def load_propeller(case: Case | str | Path) -> Propeller:
     thickness_form = sec.choice("thickness_form", THICKNESS_FORMS)
     meanline = sec.choice("meanline", MEANLINES)
     rake_deg = sec.number("rake_deg", default=0.0, ge=-45.0, le=45.0)
+    roughness = sec.number("blade_roughness_m", default=0.0, ge=0.0, le=MAX_BLADE_ROUGHNESS_M)
     table_path = sec.path("blade_table")
     sec.path("measured_openwater", default=None)
     sec.finish()
@@ -188,6 +195,7 @@ def load_propeller(case: Case | str | Path) -> Propeller:
         table=table,
         diameter_m=jnp.asarray(diameter),
         hub_radius_ratio=jnp.asarray(hub),
+        blade_roughness_m=jnp.asarray(roughness),
         blades=blades,
         rotation=1 if rotation == "right" else -1,
         thickness_form=thickness_form,
