@@ -11,18 +11,21 @@ from diffprop.io.mesh_case import mesh_options, parse_panels_argument
 
 def test_geometry_command_writes_and_refuses_overwrite(tmp_path, capsys):
     out = tmp_path / "geo"
-    rc = main(["geometry", "--case", "hsp5", "--out", str(out), "--panels", "8,6"])
+    rc = main(["geometry", "--case", "hsp5", "--out", str(out), "--mesh", "8,6"])
     assert rc == 0
     for f in FILES:
         assert (out / f).is_file() and (out / f).stat().st_size > 0, f
     text = capsys.readouterr().out
     assert "expanded area ratio" in text and "|sum n dS| / area" in text
-    assert "blade panels 16 x 6 = 96 per blade" in text
-    rc = main(["geometry", "--case", "hsp5", "--out", str(out), "--panels", "8,6"])
+    assert "mesh 8 x 6:" in text and "blade panels 16 x 6 = 96 per blade" in text
+    rc = main(["geometry", "--case", "hsp5", "--out", str(out), "--mesh", "8,6"])
     assert rc == 2
     assert "--force" in capsys.readouterr().err
+    # --panels NC,MC: the deprecated alias of --mesh NC,MC, with a note on stderr
     rc = main(["geometry", "--case", "hsp5", "--out", str(out), "--panels", "8,6", "--force"])
     assert rc == 0
+    captured = capsys.readouterr()
+    assert "blade panels 16 x 6" in captured.out and "--panels is deprecated" in captured.err
 
 
 def test_bad_panels_argument_is_one_line_error(capsys):

@@ -10,7 +10,7 @@ def test_openwater_cli_writes_contract_columns_and_refuses_overwrite(tmp_path, c
     numbers and a convergence flag; the plots and the VTU are written; a second run into the
     same folder fails with exit 2 unless --force is given."""
     out = tmp_path / "ow"
-    args = ["openwater", "--case", "dtmb4119", "--J", "0.833", "--panels", "10,8",
+    args = ["openwater", "--case", "dtmb4119", "--J", "0.833", "--mesh", "10,8",
             "--out", str(out)]
     assert main(args) == 0
     with open(out / "openwater.csv") as fh:

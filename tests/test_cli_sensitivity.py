@@ -19,7 +19,6 @@ from diffprop.cli import main
 from diffprop.design.parameterisation import to_propeller, variable_labels
 
 COLUMNS = ["family", "r_R", "dKT", "dKQ", "deta"]
-pytestmark = pytest.mark.filterwarnings("ignore:.*ignored columns")
 
 
 def _fake_scalars(space, x, advance_ratio):
@@ -60,7 +59,7 @@ def _read(path):
 
 def test_single_J_writes_exact_columns_plot_and_table(calls, tmp_path, capsys):
     out = tmp_path / "s"
-    assert main(["sensitivity", "--case", "dtmb4119", "--J", "0.6", "--panels", "8,6",
+    assert main(["sensitivity", "--case", "dtmb4119", "--J", "0.6", "--mesh", "8,6",
                  "--out", str(out)]) == 0
     header, rows = _read(out / "sensitivity.csv")
     assert header == COLUMNS
@@ -118,6 +117,7 @@ def test_refuses_to_overwrite_without_force(calls, tmp_path, capsys):
     (["--J", "4"], "--J 4 is out of range"),
     (["--J", "0.6", "--families", "pitch,twist"], "unknown family 'twist'"),
     (["--J", "0.6", "--panels", "8"], "--panels"),
+    (["--J", "0.6", "--mesh", "8"], "--mesh '8' must be a named mesh"),
     (["--J", "0.6", "--control-points", "0"], "control_points"),
 ])
 def test_bad_arguments_give_one_line_errors(calls, tmp_path, capsys, extra, message):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from diffprop.errors import CaseError
-from diffprop.io.case import case_from_dict, load_case
+from diffprop.io.case import builtin_case_names, case_from_dict, load_case
 from diffprop.io.propeller import PROPELLER_KEYS, load_propeller, measured_openwater_path
 
 GOOD_ROWS = [
@@ -39,9 +39,8 @@ def _error(tmp_path, rows, **overrides) -> str:
 
 def test_builtin_dtmb4119():
     """DTMB 4119: Z = 3, D = 0.3048 m, hub 0.2, right-handed, NACA 66 mod + a=0.8, t_D and t_c
-    both given and consistent, the extra pitch_angle_deg column listed once as ignored."""
-    with pytest.warns(UserWarning, match="ignored columns: pitch_angle_deg"):
-        prop = load_propeller("dtmb4119")
+    both given and consistent."""
+    prop = load_propeller("dtmb4119")
     assert (prop.blades, prop.rotation, prop.thickness_form, prop.meanline) == (
         3, 1, "naca66mod", "a=0.8")
     assert float(prop.diameter_m) == 0.3048 and float(prop.hub_radius_ratio) == 0.2
@@ -67,10 +66,42 @@ def test_builtin_hsp5():
     assert "propeller" in case.data
 
 
-def test_keys_are_the_documented_ones():
-    assert PROPELLER_KEYS == ("name", "blades", "diameter_m", "hub_radius_ratio", "rotation",
-                              "thickness_form", "meanline", "blade_table", "rake_deg",
-                              "measured_openwater")
+@pytest.mark.parametrize("name", builtin_case_names())
+def test_builtin_cases_load_without_warnings(name):
+    """A built-in case runs without warnings (issue 27): its blade table has no column the
+    parser ignores. Cases without a [propeller] (uv120) have nothing to load."""
+    case = load_case(name)
+    if not case.has("propeller"):
+        pytest.skip(f"{name} has no [propeller]")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_propeller(case)
+
+
+def test_user_table_with_unknown_columns_warns_once(tmp_path):
+    """A user table keeps the warning: extra columns are named once, in file order, and the
+    table loads as without them."""
+    rows = [GOOD_ROWS[0] + ",pitch_angle_deg,note"] + [r + ",45.0,1" for r in GOOD_ROWS[1:]]
+    with pytest.warns(UserWarning, match=r"blade.csv: ignored columns: pitch_angle_deg, note$"
+                      ) as record:
+        prop = load_propeller(_case(tmp_path, rows))
+    assert len([w for w in record if "ignored columns" in str(w.message)]) == 1
+    np.testing.assert_allclose(np.asarray(prop.table.t_D), [0.04, 0.025, 0.012, 0.0])
+
+
+def test_keys_are_the_parsed_and_documented_ones(tmp_path):
+    """PROPELLER_KEYS is the set the parser reads (its 'known' list for an unknown key) and
+    each key is in the module docstring's key list."""
+    import diffprop.io.propeller as module
+
+    with pytest.raises(CaseError) as info:
+        load_propeller(_case(tmp_path, GOOD_ROWS, colour="red"))
+    msg = str(info.value)
+    assert "unknown key 'colour'" in msg
+    known = msg.split("(known: ", 1)[1].rstrip(")").split(", ")
+    assert sorted(known) == sorted(PROPELLER_KEYS)
+    for key in PROPELLER_KEYS:
+        assert f"    {key} " in module.__doc__, key
 
 
 def test_good_table_and_options(tmp_path):

@@ -16,11 +16,11 @@ the mesh statistics, and writes into ``--out DIR``:
 
 from __future__ import annotations
 
-from diffprop.cli import add_common_arguments
+from diffprop.cli import add_common_arguments, add_mesh_argument, mesh_options_from_args
 from diffprop.geometry import mesh as M
 from diffprop.geometry import radial
 from diffprop.io.case import load_case
-from diffprop.io.mesh_case import mesh_options, parse_panels_argument
+from diffprop.io.mesh_case import mesh_label
 from diffprop.io.output import atomic_savefig, prepare_output_dir
 from diffprop.io.propeller import load_propeller
 
@@ -46,9 +46,7 @@ _DERIVED_LABELS = [
 
 def add_arguments(parser) -> None:
     add_common_arguments(parser)
-    parser.add_argument("--panels", default=None, metavar="NC,MC",
-                        help="NC chordwise panels on EACH side and MC radial panels "
-                             "(default: the case's [mesh] panels, else 20,16)")
+    add_mesh_argument(parser)
 
 
 def _derived_lines(propeller) -> list[str]:
@@ -79,13 +77,12 @@ def _stats_lines(stats: dict, mesh: M.PropellerMesh, opts: M.MeshOptions) -> lis
 
 
 def run(args) -> int:
-    if args.out is not None and not args.force:
-        prepare_output_dir(args.out, COMMAND, FILES, force=False)   # refuse early, cheaply
     case = load_case(args.case)
     propeller = load_propeller(case)
-    panels = parse_panels_argument(args.panels) if args.panels else None
-    opts = mesh_options(case, panels=panels,
-                        zero_tip_chord=radial.has_zero_tip_chord(propeller.table))
+    opts = mesh_options_from_args(case, args,
+                                  zero_tip_chord=radial.has_zero_tip_chord(propeller.table))
+    if args.out is not None and not args.force:
+        prepare_output_dir(args.out, COMMAND, FILES, force=False)   # refuse early, cheaply
     mesh = M.build_mesh_compiled(propeller, opts)
     M.check_mesh(mesh, case.file)                       # every error before anything is written
     stats = M.mesh_stats(mesh)
@@ -113,7 +110,7 @@ def run(args) -> int:
           f"{propeller.thickness_form} + {propeller.meanline}")
     print("derived quantities:")
     print("\n".join(derived))
-    print("mesh:")
+    print(f"mesh {mesh_label(opts)}:")
     print("\n".join(_stats_lines(stats, mesh, opts)))
     print(f"wrote {len(FILES)} files to {out}: {', '.join(FILES)}")
     return 0

@@ -24,11 +24,11 @@ from diffprop.bem.cavitation import (
     local_cavitation_number,
     section_pressure_coefficient,
 )
-from diffprop.cli import add_common_arguments
+from diffprop.cli import add_common_arguments, add_mesh_argument, mesh_options_from_args
 from diffprop.errors import DiffpropError
 from diffprop.io.case import load_case
 from diffprop.io.export import write_vtu
-from diffprop.io.mesh_case import mesh_options, parse_panels_argument
+from diffprop.io.mesh_case import mesh_label
 from diffprop.io.openwater_case import load_openwater_case
 from diffprop.io.output import prepare_output_dir, write_csv
 from diffprop.io.propeller import load_propeller, measured_openwater_path
@@ -46,8 +46,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--J", default=None, metavar="RANGE",
                         help="advance ratios: start:stop:step (stop included) or a list "
                              "0.5,0.7,0.833 (default: the case's advance_ratios)")
-    parser.add_argument("--panels", default=None, metavar="NC,MC",
-                        help="NC chordwise panels per side and MC radial panels")
+    add_mesh_argument(parser)
 
 
 def section_cp(point: ow.OpenWaterPoint, model: ow.OpenWaterModel, r_R: float = 0.7):
@@ -68,8 +67,7 @@ def run(args) -> int:
     case = load_case(args.case)
     propeller = load_propeller(case)
     owc = load_openwater_case(case)
-    panels = parse_panels_argument(args.panels) if args.panels else None
-    options = mesh_options(case, panels=panels)
+    options = mesh_options_from_args(case, args)
     js = parse_values(args.J, "--J") if args.J else list(owc.advance_ratios)
     if any(j < 0 or j > 3 for j in js):
         raise DiffpropError(f"--J {args.J}: advance ratios must lie in 0 .. 3")
@@ -85,8 +83,9 @@ def run(args) -> int:
     rho, n, d = cond.density_kg_m3, cond.shaft_speed_rps, float(propeller.diameter_m)
 
     rows, details, circ, cav_rows, sections = [], [], [], [], []
-    print(f"{propeller.name}: {model.matrices.dipole.shape[0]} key panels "
-          f"({2 * model.mesh.chordwise_panels} x {model.mesh.radial_panels} per blade), "
+    print(f"{propeller.name}: mesh {mesh_label(options)}, {model.matrices.dipole.shape[0]} "
+          f"key panels ({2 * model.mesh.chordwise_panels} x {model.mesh.radial_panels} per "
+          "blade), "
           f"Z = {propeller.blades}, Kutta: {owc.settings.kutta}, wake: {owc.settings.wake_pitch}")
     print(f"{'J':>6} {'KT':>8} {'10KQ':>8} {'eta':>7} {'KT_inv':>8} {'10KQ_inv':>8}  kutta  wake")
     for j, p, vtu in zip(js, curve.points, vtus, strict=True):

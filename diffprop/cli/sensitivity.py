@@ -1,7 +1,7 @@
 """``diffprop sensitivity``: design gradients of KT, KQ and eta at one (or more) advance ratios.
 
-    diffprop sensitivity --case dtmb4119 --J 0.6 [--panels NC,MC] [--families pitch,skew]
-                         [--control-points 5] [--out DIR] [--force]
+    diffprop sensitivity --case dtmb4119 --J 0.6 [--mesh design|verify|NC,MC]
+                         [--families pitch,skew] [--control-points 5] [--out DIR] [--force]
 
 Writes ``DIR/sensitivity.csv`` with exactly the columns ``family,r_R,dKT,dKQ,deta`` (one row per
 design variable = B-spline control point, :mod:`diffprop.design.parameterisation`; with several
@@ -15,7 +15,8 @@ thickness change. Prints KT, KQ, eta, the convergence flags and the table.
 The gradients come from :func:`diffprop.design.evaluate.open_water_sensitivities` (looked up
 when the command runs). Conditions and solver settings: ``[conditions.openwater]`` and ``[bem]``
 (:mod:`diffprop.io.openwater_case`); the mesh: ``[mesh]`` (:mod:`diffprop.io.mesh_case`) with
-``--panels`` overriding its panel counts.
+``--mesh`` (named mesh or NC,MC; ``--panels NC,MC`` is its deprecated alias) overriding its panel
+counts.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ import math
 
 import numpy as np
 
-from diffprop.cli import add_common_arguments
+from diffprop.cli import add_common_arguments, add_mesh_argument, mesh_options_from_args
 from diffprop.design.parameterisation import (
     DEFAULT_CONTROL_POINTS,
     DEFAULT_FAMILIES,
@@ -37,6 +38,7 @@ from diffprop.design.parameterisation import (
 )
 from diffprop.errors import CaseError, DiffpropError
 from diffprop.io.case import load_case
+from diffprop.io.mesh_case import mesh_label
 from diffprop.io.output import prepare_output_dir, write_csv
 from diffprop.io.propeller import load_propeller
 from diffprop.io.ranges import parse_values
@@ -54,8 +56,7 @@ def add_arguments(parser) -> None:
     add_common_arguments(parser)
     parser.add_argument("--J", required=True, metavar="J",
                         help="advance ratio(s): one value, a list 0.5,0.7 or start:stop:step")
-    parser.add_argument("--panels", default=None, metavar="NC,MC",
-                        help="chordwise panels per side and radial panels (overrides [mesh])")
+    add_mesh_argument(parser)
     parser.add_argument("--families", default=",".join(DEFAULT_FAMILIES), metavar="LIST",
                         help="design families: pitch,skew,chord,camber,rake,thickness "
                              f"(default {','.join(DEFAULT_FAMILIES)})")
@@ -63,22 +64,6 @@ def add_arguments(parser) -> None:
                         metavar="N", help="B-spline control points per family "
                                           f"(1 .. {MAX_CONTROL_POINTS}, default "
                                           f"{DEFAULT_CONTROL_POINTS})")
-
-
-def _mesh_options(case, panels_text):
-    """MeshOptions from [mesh] (diffprop.io.mesh_case) with --panels on top."""
-    try:
-        from diffprop.io.mesh_case import mesh_options, parse_panels_argument
-    except ImportError:                                   # pragma: no cover - older tree
-        from diffprop.geometry.mesh import MeshOptions
-
-        opts = MeshOptions()
-        if panels_text is not None:
-            nc, mc = (int(v) for v in panels_text.split(","))
-            opts = opts.replace(chordwise_panels=nc, radial_panels=mc)
-        return opts
-    panels = parse_panels_argument(panels_text) if panels_text is not None else None
-    return mesh_options(case, panels=panels)
 
 
 def _advance_ratios(text: str) -> list[float]:
@@ -158,7 +143,7 @@ def run(args) -> int:
     case = load_case(args.case)
     propeller = load_propeller(case)
     ow = load_openwater_case(case)
-    mesh_options = _mesh_options(case, args.panels)
+    mesh_options = mesh_options_from_args(case, args)
     advance_ratios = _advance_ratios(args.J)
     space = make_design_space(propeller, _families(args.families),
                               control_points=args.control_points)
@@ -179,12 +164,11 @@ def run(args) -> int:
 
     plot_sensitivity(rows, out / "sensitivity.png",
                      title=f"{propeller.name}: design sensitivities "
-                           f"(NC,MC = {mesh_options.chordwise_panels},"
-                           f"{mesh_options.radial_panels})")
+                           f"(mesh {mesh_label(mesh_options)})")
 
     print(f"case {case.name}: {propeller.name}, {space.size} design variables "
           f"({', '.join(f'{f} x{n}' for f, n in zip(space.families, space.sizes, strict=True))}),"
-          f" mesh NC,MC = {mesh_options.chordwise_panels},{mesh_options.radial_panels}, "
+          f" mesh {mesh_label(mesh_options)}, "
           f"kutta = {ow.settings.kutta}, wake = {ow.settings.wake_pitch}")
     for j, res in results.items():
         print(f"J = {j:g}: KT = {res['KT']:.6f}, 10KQ = {10.0 * res['KQ']:.6f}, "

@@ -29,9 +29,11 @@ _MISSING = object()
 
 
 def builtin_case_names() -> list[str]:
-    """Names of the cases shipped inside the package (``diffprop/cases/*.toml``)."""
-    root = resources.files("diffprop.cases")
-    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+    """Names of the cases shipped inside the package (``diffprop/cases/*.toml``; with their
+    one-line descriptions: :func:`diffprop.cases.builtin_cases`)."""
+    from diffprop.cases import builtin_cases
+
+    return list(builtin_cases())
 
 
 def builtin_case_path(name: str) -> Path:

@@ -3,7 +3,8 @@
 Keys (all optional; unknown keys are errors; defaults are ``MeshOptions()``'s)::
 
     [mesh]
-    panels = [20, 24]            # [NC, MC]: NC chordwise panels on EACH side, MC radial panels
+    preset = "design"            # named panel counts: "design" (20 x 24) | "verify" (30 x 24)
+    panels = [20, 24]            # or [NC, MC]: NC chordwise panels on EACH side, MC radial
     chordwise_spacing = "cosine-le" # "cosine-le" | "cosine" | "uniform"
     radial_spacing = "half-cosine"  # "half-cosine" (tip refined) | "cosine" (root, tip) | "uniform"
     tip_r_R = 1.0                # last node row / R, 0.9 .. 1 (closed there by a knife edge)
@@ -20,18 +21,55 @@ Keys (all optional; unknown keys are errors; defaults are ``MeshOptions()``'s)::
     tip_closure_span = 0.0125    # pressure Kutta: outer span fraction with the elliptic tip
                                  # loading, 0 .. 0.2 (at least the last strip is closed)
 
-The command-line ``--panels NC,MC`` overrides ``panels``.
+Named meshes (:data:`MESH_PRESETS`, the one table of them)
+-----------------------------------------------------------
+* ``design`` = 20 x 24 (``MeshOptions()``'s counts): the optimiser's mesh, a design gradient
+  for at most 3 forward solves.
+* ``verify`` = 30 x 24: the coarsest mesh found whose KT and KQ of DTMB 4119 at J = 0.5 and
+  0.833 lie within 1 % of those of a mesh twice as fine each way (60 x 48);
+  ``tests/test_mesh_presets.py::test_verify_mesh_meets_the_one_percent_criterion`` (slow).
+  Final numbers of the later stages are quoted on it.
+
+A preset sets only the panel counts NC, MC; every other key keeps its own default or value.
+
+Precedence of the panel counts, first match wins:
+
+1. the command line ``--mesh design|verify|NC,MC`` (``mesh=`` of :func:`mesh_options`; the
+   older ``--panels NC,MC`` is a deprecated alias of ``--mesh NC,MC``);
+2. the case's ``[mesh] panels = [NC, MC]`` or ``[mesh] preset = "..."``: the two name the
+   same thing, so a case giving both is an error (one line), not a silent choice;
+3. the ``design`` preset.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 from diffprop.errors import CaseError
 from diffprop.geometry.mesh import MeshOptions
 from diffprop.io.case import Case, Section
 
-__all__ = ["MESH_KEYS", "mesh_options", "parse_panels_argument"]
+__all__ = ["DEFAULT_MESH_PRESET", "MESH_KEYS", "MESH_PRESETS", "MeshPreset", "mesh_label",
+           "mesh_options", "parse_mesh_argument", "parse_panels_argument"]
 
-MESH_KEYS = ("panels", "chordwise_spacing", "radial_spacing", "tip_r_R", "hub_panels",
+
+class MeshPreset(NamedTuple):
+    """A named mesh: NC chordwise panels on each side, MC radial panels, and what it is for."""
+
+    chordwise_panels: int
+    radial_panels: int
+    description: str
+
+
+#: The named meshes (``[mesh] preset``, ``--mesh NAME``): the only place their counts live.
+MESH_PRESETS: dict[str, MeshPreset] = {
+    "design": MeshPreset(20, 24, "the optimiser's mesh (gradient <= 3 forward solves)"),
+    "verify": MeshPreset(30, 24, "KT, KQ within 1 % of a mesh twice as fine (final numbers)"),
+}
+DEFAULT_MESH_PRESET = "design"
+_PANEL_RANGE = (1, 400)
+
+MESH_KEYS = ("preset", "panels", "chordwise_spacing", "radial_spacing", "tip_r_R", "hub_panels",
              "hub_length_D", "hub_cap_ratio", "wake_panels", "wake_length_D",
              "wake_first_panel_D", "wake_transition_D", "wake_ultimate_pitch",
              "wake_ultimate_pitch_ratio", "wake_contraction", "tip_closure_span")
@@ -67,14 +105,40 @@ def _float_pair(sec: Section, key: str, lo: float, hi: float, increasing: bool =
     return float(value[0]), float(value[1])
 
 
-def mesh_options(case: Case | None, *, panels: tuple[int, int] | None = None,
+def _preset_counts(name: str) -> tuple[int, int]:
+    preset = MESH_PRESETS[name]
+    return preset.chordwise_panels, preset.radial_panels
+
+
+def mesh_options(case: Case | None, *, mesh: str | tuple[int, int] | None = None,
+                 panels: tuple[int, int] | None = None,
                  zero_tip_chord: bool | None = None) -> MeshOptions:
-    """MeshOptions from the case's ``[mesh]`` section (defaults where absent), then ``panels``."""
+    """MeshOptions from the case's ``[mesh]`` section (defaults where absent), then ``mesh``.
+
+    ``mesh``: a preset name (``"design"``, ``"verify"``; :data:`MESH_PRESETS`), a pair
+    ``(NC, MC)`` or the text of ``--mesh`` (``"verify"``, ``"30,24"``); it overrides the case's
+    panel counts (precedence in the module docstring). ``panels``: ``(NC, MC)``, the older
+    spelling of ``mesh``; give at most one of the two.
+    """
+    if mesh is not None and panels is not None:
+        raise CaseError("give the panel counts once: mesh or panels, not both")
+    override = _mesh_counts(mesh if mesh is not None else panels)
     opts = MeshOptions(zero_tip_chord=zero_tip_chord)
+    nc, mc = _preset_counts(DEFAULT_MESH_PRESET)
+    opts = opts.replace(chordwise_panels=nc, radial_panels=mc)
     if case is not None and case.has("mesh"):
         sec = case.section("mesh")
         changes = {}
-        pair = _int_list(sec, "panels", 2, 1, 400)
+        preset = sec._get("preset", None)
+        if preset is not None:
+            if not isinstance(preset, str) or preset not in MESH_PRESETS:
+                raise sec.error("preset", f"= {preset!r} must be one of "
+                                          f"{', '.join(map(repr, MESH_PRESETS))}")
+            if sec.has("panels"):
+                raise sec.error("preset", f"= {preset!r} and panels both set the panel counts: "
+                                          "give one of them")
+            changes["chordwise_panels"], changes["radial_panels"] = _preset_counts(preset)
+        pair = _int_list(sec, "panels", 2, *_PANEL_RANGE)
         if pair is not None:
             changes["chordwise_panels"], changes["radial_panels"] = pair
         changes["chordwise_spacing"] = sec.choice("chordwise_spacing",
@@ -114,19 +178,74 @@ def mesh_options(case: Case | None, *, panels: tuple[int, int] | None = None,
                                                  default=opts.tip_closure_span, ge=0.0, le=0.2)
         sec.finish()
         opts = opts.replace(**changes)
-    if panels is not None:
-        opts = opts.replace(chordwise_panels=int(panels[0]), radial_panels=int(panels[1]))
+    if override is not None:
+        opts = opts.replace(chordwise_panels=override[0], radial_panels=override[1])
     return opts
 
 
-def parse_panels_argument(text: str) -> tuple[int, int]:
-    """``--panels NC,MC`` -> (NC, MC); one-line CaseError otherwise."""
+def _mesh_counts(mesh) -> tuple[int, int] | None:
+    """(NC, MC) of a ``mesh`` argument of :func:`mesh_options` (None stays None)."""
+    if mesh is None:
+        return None
+    if isinstance(mesh, str):
+        mesh = parse_mesh_argument(mesh)
+        if isinstance(mesh, str):
+            return _preset_counts(mesh)
+        return mesh
+    lo, hi = _PANEL_RANGE
+    try:
+        nc, mc = mesh
+    except (TypeError, ValueError):
+        raise CaseError(f"mesh {mesh!r} must be a named mesh ({', '.join(MESH_PRESETS)}) "
+                        "or a pair (NC, MC)") from None
+    if not all(isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi
+               for v in (nc, mc)):
+        raise CaseError(f"mesh {mesh!r}: NC, MC must be integers in {lo} .. {hi}")
+    return int(nc), int(mc)
+
+
+def _panel_pair(text: str) -> tuple[int, int] | None:
     parts = [p.strip() for p in str(text).split(",")]
     try:
         values = tuple(int(p) for p in parts)
     except ValueError:
-        values = ()
-    if len(values) != 2 or not all(1 <= v <= 400 for v in values):
-        raise CaseError(f"--panels {text!r} must be two integers NC,MC in 1 .. 400 "
+        return None
+    lo, hi = _PANEL_RANGE
+    if len(values) != 2 or not all(lo <= v <= hi for v in values):
+        return None
+    return values
+
+
+def parse_panels_argument(text: str, flag: str = "--panels") -> tuple[int, int]:
+    """``--panels NC,MC`` -> (NC, MC); one-line CaseError otherwise."""
+    values = _panel_pair(text)
+    if values is None:
+        lo, hi = _PANEL_RANGE
+        raise CaseError(f"{flag} {text!r} must be two integers NC,MC in {lo} .. {hi} "
                         "(NC chordwise panels per side, MC radial panels)")
     return values
+
+
+def parse_mesh_argument(text: str, flag: str = "--mesh") -> str | tuple[int, int]:
+    """``--mesh design|verify|NC,MC`` -> the preset name or (NC, MC); one-line CaseError
+    otherwise (naming the flag, the presets and the allowed counts)."""
+    name = str(text).strip()
+    if name in MESH_PRESETS:
+        return name
+    values = _panel_pair(name)
+    if values is None:
+        lo, hi = _PANEL_RANGE
+        raise CaseError(f"{flag} {text!r} must be a named mesh ({' or '.join(MESH_PRESETS)}) "
+                        f"or two integers NC,MC in {lo} .. {hi} (NC chordwise panels per "
+                        "side, MC radial panels)")
+    return values
+
+
+def mesh_label(options: MeshOptions) -> str:
+    """``"verify (30 x 24)"`` where the counts are a preset's, else ``"36 x 24"``."""
+    counts = (options.chordwise_panels, options.radial_panels)
+    size = f"{counts[0]} x {counts[1]}"
+    for name in MESH_PRESETS:
+        if _preset_counts(name) == counts:
+            return f"{name} ({size})"
+    return size
