@@ -32,10 +32,18 @@ def test_uv120_writes_estimate_and_given_side_by_side(tmp_path, monkeypatch, cap
     assert header == COLUMNS
     assert (tmp_path / "out" / "resistance.png").stat().st_size > 10_000
     for condition in ("submerged", "surface"):
-        given = [r for r in rows if r["condition"] == condition and r["source"] == "given"]
+        given = [r for r in rows if r["condition"] == condition
+                 and r["source"].startswith("given")]
         est = [r for r in rows if r["condition"] == condition and r["source"] == "estimate"]
         table = _table(condition)
-        assert len(given) == len(est) == len(table) == 20
+        assert len(given) == len(table) == 20
+        # surfaced (axis 2 m, crown 0.25 m < R deep) the wave estimate is outside its validity:
+        # no estimate rows, and the given rows say why in their source
+        assert len(est) == (20 if condition == "submerged" else 0)
+        assert all(r["source"] == ("given" if condition == "submerged" else
+                                   "given (wave estimate not valid: crown 0.25 m below the "
+                                   "surface (< R = 1.75 m; needs axis depth >= 5.25 m))")
+                   for r in given)
         for r in given:                       # the paper's values come back unchanged
             assert float(r["RT_kN"]) == float(table[float(r["V_kn"])])
             assert r["CF"] == "" and r["Rn"] == ""
@@ -50,7 +58,7 @@ def test_given_rows_equal_table_values(tmp_path, monkeypatch):
     assert main(["resistance", "--case", "uv120", "--out", "o", "--speeds", "0.5,8,10"]) == 0
     _, rows = _rows(tmp_path / "o" / "resistance.csv")
     got = {(r["condition"], float(r["V_kn"])): float(r["RT_kN"]) for r in rows
-           if r["source"] == "given"}
+           if r["source"].startswith("given")}
     assert got[("submerged", 8.0)] == 8.770136
     assert got[("surface", 10.0)] == 17.28024
     assert got[("surface", 0.5)] == 0.053183

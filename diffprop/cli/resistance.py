@@ -2,8 +2,11 @@
 
 Writes ``DIR/resistance.csv`` (columns :data:`COLUMNS`; one row per condition, speed and
 source: ``estimate`` and, where the case gives a curve, ``given``; CF and Rn are empty on given
-rows) and ``DIR/resistance.png`` (RT and PE vs speed), and prints the table with the estimate and
-the given curve side by side.
+rows; where the wave estimate is outside its validity (the crown closer than 1 D to the
+surface) there are no estimate rows and the given rows' source says why, e.g. ``given (wave
+estimate not valid: crown 0.25 m below the surface (< R = 1.75 m; ...))``: the given curve then
+carries the condition, powering included) and ``DIR/resistance.png`` (RT and PE vs speed), and
+prints the table with the estimate and the given curve side by side.
 """
 
 from __future__ import annotations
@@ -68,12 +71,15 @@ def resistance_rows(hc: HullCase, speeds_kn: list[float]) -> list[dict]:
         for i, v in enumerate(speeds_kn):
             for s, r in results.items():
                 given = s == "given"
+                label = s
+                if given and name in hc.estimate_blocked:    # the given curve carries it
+                    label = f"given ({hc.estimate_blocked[name]})"
                 rows.append(dict(
                     condition=name, V_kn=float(v), Fn=float(r.froude_number[i]),
                     Rn=None if given else _num(r.reynolds_number[i]),
                     CF=None if given else _num(r.friction_coefficient[i]),
                     CT=_num(r.total_coefficient[i]), RT_kN=_num(r.RT_kN[i]),
-                    PE_kW=_num(r.PE_kW[i]), source=s))
+                    PE_kW=_num(r.PE_kW[i]), source=label))
     return rows
 
 
@@ -108,7 +114,8 @@ def format_table(rows: list[dict]) -> str:
     """Estimate and given side by side per condition and speed."""
     by_key: dict[tuple[str, float], dict[str, dict]] = {}
     for r in rows:
-        by_key.setdefault((r["condition"], r["V_kn"]), {})[r["source"]] = r
+        source = "given" if r["source"].startswith("given") else r["source"]
+        by_key.setdefault((r["condition"], r["V_kn"]), {})[source] = r
     head = (f"{'condition':<12}{'V_kn':>6}{'Fn':>8}{'Rn':>11}{'CF':>10}{'CT':>10}"
             f"{'RT_kN':>9}{'PE_kW':>9} |{'RT_given':>9}{'PE_given':>9}{'given/est':>10}")
     lines = [head, "-" * len(head)]

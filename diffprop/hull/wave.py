@@ -144,6 +144,24 @@ def minimum_axis_depth(diameter_m) -> float:
     return (0.5 + MIN_CROWN_DEPTH_DIAMETERS) * float(diameter_m)
 
 
+def wave_estimate_note(diameter_m: float, axis_depth_m: float) -> str:
+    """Why the wave estimate is not valid at this axis depth ("" where it is): one comma-free
+    phrase, written into ``resistance.csv``'s ``source`` column beside the given curve that then
+    carries the condition (e.g. uv120 surfaced, axis 2 m, D 3.5 m: the crown 0.25 m deep, within
+    the hull's radius of the surface)."""
+    d, h = float(diameter_m), float(axis_depth_m)
+    if h >= minimum_axis_depth(d):
+        return ""
+    crown = h - 0.5 * d
+    need = f"needs axis depth >= {minimum_axis_depth(d):.4g} m"
+    if crown <= 0.0:
+        where = f"crown {-crown:.3g} m above the surface" if crown < 0.0 else "crown at the surface"
+        return f"wave estimate not valid: {where} ({need})"
+    limit = (f"< R = {0.5 * d:.3g} m" if crown < 0.5 * d
+             else f"< {MIN_CROWN_DEPTH_DIAMETERS:g} D = {MIN_CROWN_DEPTH_DIAMETERS * d:.3g} m")
+    return f"wave estimate not valid: crown {crown:.3g} m below the surface ({limit}; {need})"
+
+
 def check_wave_depth(diameter_m: float, axis_depth_m: float, where: str = "axis_depth_m") -> None:
     """Raise a one-line :class:`CaseError` where the wave estimate is not valid."""
     d, h = float(diameter_m), float(axis_depth_m)

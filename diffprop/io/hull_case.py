@@ -57,7 +57,7 @@ from diffprop.hull.body import NOSE_INDEX_RANGE, Body, myring_body, prismatic_co
 from diffprop.hull.given import given_curve
 from diffprop.hull.hull import Hull
 from diffprop.hull.resistance import Condition
-from diffprop.hull.wave import check_wave_depth, minimum_axis_depth
+from diffprop.hull.wave import check_wave_depth, minimum_axis_depth, wave_estimate_note
 from diffprop.io.case import Case, Section, load_case
 from diffprop.io.tables import read_table
 
@@ -72,7 +72,7 @@ OTHER_STAGE_CONDITION_KEYS = (
     "shaft_speed_rps", "shaft_speed_rpm", "reynolds_07R", "advance_ratio", "advance_ratios",
     "wake_fraction", "thrust_deduction", "relative_rotative_efficiency", "thrust_kN",
     "shaft_depth_m", "shaft_immersion_m", "immersion_m", "cavitation_number",
-    "atmospheric_pressure_Pa", "inflow_speed_m_s", "wake", "propeller", "image",
+    "atmospheric_pressure_Pa", "inflow_speed_m_s", "wake", "propeller", "image", "powering",
 )
 
 
@@ -346,8 +346,7 @@ def load_conditions(case: Case, hull: Hull) -> tuple[dict[str, Condition], dict[
             if depth < minimum_axis_depth(diameter):
                 if rt_curve is None:
                     check_wave_depth(diameter, depth, where=where)   # raises
-                blocked[name] = (f"axis depth {depth:g} m < {minimum_axis_depth(diameter):.4g} m "
-                                 "(crown closer than 1 D): no wave estimate, given curve only")
+                blocked[name] = wave_estimate_note(diameter, depth)
         conditions[name] = Condition(
             speed_m_s=None if speed is None else jnp.asarray(speed * KNOT_M_S),
             axis_depth_m=None if depth is None else jnp.asarray(depth),

@@ -25,8 +25,9 @@ def plot_resistance(rows: list[dict], path: str | Path, title: str = "") -> Path
     for (condition, source), pts in sorted(series.items()):
         pts = sorted(pts, key=lambda r: r["V_kn"])
         v = [r["V_kn"] for r in pts]
-        style = dict(color=colours[condition], label=f"{condition} ({source})")
-        if source == "given":
+        kind = source.split(" (")[0]      # "given (wave estimate not valid: ...)" -> "given"
+        style = dict(color=colours[condition], label=f"{condition} ({kind})")
+        if kind == "given":
             style.update(linestyle="--", marker="o", markersize=3)
         for ax, key in ((ax_rt, "RT_kN"), (ax_pe, "PE_kW")):
             ax.plot(v, [r[key] for r in pts], **style)
