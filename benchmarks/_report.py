@@ -95,7 +95,7 @@ def box_description(probe_size: int | None = None) -> dict:
     and ``probe_lapack_<N>_seconds``: numpy.linalg.solve (LAPACK gesv) of a fixed random
     N x N system, best of 3 (N = ``probe_size``, default ``PROBE_SIZE``). The shared 2-core
     box is not always as fast: on 2026-12-21 numpy's solve of the 4 352 PROPAN-size matrix
-    took 1.05-1.83 s for about an hour and 0.83-0.95 s later, as on 2026-12-18 (docs/bem.md,
+    took 1.05-1.83 s for about an hour and 0.83-0.95 s later, as on 2026-12-18 (docs/performance.md,
     Speed).
     """
     probe_size = PROBE_SIZE if probe_size is None else int(probe_size)

@@ -15,7 +15,7 @@ the default mesh. Reports, measured in one run on this machine:
   of the same matrix, each the best of 3 calls in alternation; ``curve_with_build_over_lapack``
   is the curve with the build in units of that LAPACK solve, measured in the same run (the
   10-s goal was 10.6 such solves on the 2026-12-18 box; the shared box's speed changes
-  from day to day and within an hour, docs/bem.md "Speed", and the report records the CPU,
+  from day to day and within an hour, docs/performance.md, and the report records the CPU,
   the load and a LAPACK probe, ``_report.box_description``);
 * ``ns_per_panel_pair``: body + wake assembly wall time / (field points x all source and
   doublet panels of all blades, wake included);

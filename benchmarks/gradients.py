@@ -209,7 +209,7 @@ def main(argv=None) -> int:
 
 def _central_differences(fn, x, lo, hi, step):
     """Central differences of the scalar ``fn`` in each variable, the step ``step`` of that
-    variable's bound width (step choice: docs/design.md)."""
+    variable's bound width (step choice: docs/performance.md)."""
     fd = np.zeros(x.size)
     for i in range(x.size):
         h = step * (hi[i] - lo[i])
@@ -223,7 +223,7 @@ def _fd_check(fn, g, x, lo, hi, step):
     central differences at the step h = ``step`` of each bound width, timed),
     ``max_rel_error`` against their Richardson extrapolation with the step h / 2,
     (4 D(h/2) - D(h)) / 3, which removes the O(h^2) truncation that dominates the plain
-    difference at h = 1e-3 (docs/design.md), and ``max_rel_error_central`` against D(h)."""
+    difference at h = 1e-3 (docs/performance.md), and ``max_rel_error_central`` against D(h)."""
     t = time.perf_counter()
     d_h = _central_differences(fn, x, lo, hi, step)
     fd_seconds = time.perf_counter() - t

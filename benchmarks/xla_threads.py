@@ -6,7 +6,7 @@ XLA:CPU splits a loop fusion over the cores when it sits at the top level of a p
 runs it on one thread inside a ``while`` loop (``lax.map``, ``lax.scan``); two independent
 loops do not run concurrently. Every influence pass of the solver runs in such loops, for
 memory (and, in reverse mode, for cache residency), which is why their reverse passes cannot
-use a second core (docs/design.md, "Where 3 stands"). Measured here, best of REPEATS, with the
+use a second core (docs/performance.md, "What we tried"). Measured here, best of REPEATS, with the
 CPU seconds per wall second from ``getrusage`` (``*_cores``) in that call:
 
 * ``synthetic``: six rounds of sin and sqrt on a 1024 x 4096 array, at the top level, under

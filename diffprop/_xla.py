@@ -5,7 +5,7 @@ transposes of its slices: about 2 400 fusions in the design gradient of the ``--
 so on a CPU a fresh process spends most of its time in XLA's code generation. XLA:CPU's
 MLIR-based fusion emitters, its default since 2025, compile each kernel more slowly than its
 classic loop emitters. Measured on the 2-core box (2026-12-18, jaxlib 0.10.2, one process
-each way; ``docs/design.md``, "Compile time and XLA's emitters", has the commands):
+each way; ``docs/performance.md``, "Compile time and XLA's emitters", has the commands):
 
 * the design gradient of the ``--quick`` mesh compiles in 30.0 s instead of 48.7 s (and agrees
   to 1e-11 relative); at the default mesh the forward compiles in 7.0 s instead of 11.5 s;

@@ -6,7 +6,7 @@ evaluation carries noise of ~1e-10 in eta from the iterative solves (pressure Ku
 alignment converged to 1e-12 in their own units), so the difference quotient's noise is
 ~1e-10 / (2 h |d eta|) ~ 1e-6 relative, and its truncation error (h^2 times the third
 derivative over 6) is of the same order; measured per variable: AD vs FD within 3e-6 at
-h = 1e-3, while h = 1e-5 gives up to 2e-4 from the noise alone (docs/design.md).
+h = 1e-3, while h = 1e-5 gives up to 2e-4 from the noise alone (docs/performance.md).
 The checks use a coarse mesh (10 x 8 per blade) to stay inside the CI budget; a per-variable
 check on the default mesh is ``benchmarks/gradients.py``.
 """
@@ -107,7 +107,7 @@ def test_gradient_at_zero_camber_and_constant_pitch_near_bollard():
     vs central FD within 1e-5. The camber and pitch columns are flat here. Under pchip their
     slopes froze at 0 and AD was 1.4 % off FD here (0.9 % with only the camber flat; 1-3 %
     per camber variable in KT at J = 0.7); the not-a-knot spline now used for camber and
-    pitch is linear in the data (docs/design.md)."""
+    pitch is linear in the data (docs/performance.md)."""
     _directional_check(ow.SolverSettings(kutta="pressure", wake_pitch="undisturbed"), 0.05,
                        seed=2, rtol=1e-5, base=True, flat=True)
 

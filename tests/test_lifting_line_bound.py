@@ -1,5 +1,5 @@
 """The lifting line of the efficiency-bound check (benchmarks/studies/lifting_line_bound.py) against
-vortex-cylinder limits and momentum theory; docs/bem.md's "What efficiency the friction
+vortex-cylinder limits and momentum theory; docs/validation.md's "What efficiency a drag
 line allows" rests on it."""
 
 import sys

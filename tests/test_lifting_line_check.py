@@ -1,5 +1,5 @@
-"""The Biot-Savart segments of the lifting-line check (benchmarks/studies/kutta_joukowski.py), against
-closed forms; the check's conclusions in docs/bem.md rest on them."""
+"""The Biot-Savart segments of the lifting-line check (benchmarks/studies/kutta_joukowski.py),
+against closed forms; the check's conclusions in docs/validation.md rest on them."""
 
 import sys
 from pathlib import Path

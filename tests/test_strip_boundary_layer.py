@@ -1,5 +1,5 @@
 """The integral boundary layer of the strip-drag check (benchmarks/studies/strip_boundary_layer.py)
-against closed forms and flat-plate laws; docs/bem.md's "Is the torque gap friction?" rests on
+against closed forms and flat-plate laws; docs/validation.md's "Is it friction?" rests on
 them."""
 
 import sys

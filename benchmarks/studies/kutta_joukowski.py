@@ -1,5 +1,5 @@
-"""Lifting-line check of the panel solution's forces (docs/bem.md, "Is the torque a
-pressure-integration error?").
+"""Lifting-line check of the panel solution's forces (docs/validation.md, "What we tried":
+"Is the torque gap a pressure-integration error?").
 
     python benchmarks/studies/kutta_joukowski.py [--case dtmb4119] [--panels 20,24] [--J 0.5,0.833]
         [--lifting-line 0.25,0.5] [--wake aligned] [--kutta pressure] [--json FILE]

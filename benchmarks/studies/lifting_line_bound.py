@@ -1,4 +1,4 @@
-"""What efficiency a lifting line allows at DTMB 4119's loading (docs/bem.md, torque gap).
+"""What efficiency a lifting line allows at DTMB 4119's loading (docs/validation.md, torque error).
 
     python benchmarks/studies/lifting_line_bound.py [--J 0.833] [--KT 0.150] [--KT-inviscid 0.1569]
         [--eta 0.7102] [--reynolds 1e6] [--circulation FILE.csv] [--strips 16]
@@ -19,7 +19,7 @@ Kutta-Joukowski force with a section drag D' = rho/2 V*^2 c C_D along the local 
 summed over Z blades; KT = T / (rho n^2 D^4), KQ = Q / (rho n^2 D^5), eta = J KT / (2 pi KQ).
 C_D is the solver's default friction: 2 C_F (1 + k) with the ITTC-57 line
 C_F = 0.075 / (log10 Re - 2)^2 and Hoerner's form factor k = 2 t/c + 60 (t/c)^4, the section
-Reynolds number scaled from Re(0.7R) by V* c (docs/bem.md).
+Reynolds number scaled from Re(0.7R) by V* c (docs/theory.md).
 
 It reports, at the given J:
 
@@ -195,7 +195,7 @@ class LiftingLine:
 
     def ultimate_pitch(self, gamma):
         """tan(beta) of the far wake: the induced velocities doubled (momentum theory), as the
-        solver's aligned wake takes them (docs/bem.md)."""
+        solver's aligned wake takes them (docs/theory.md)."""
         return (1 + 2 * self.a_mat @ gamma) / (self.omega * self.r - 2 * self.t_mat @ gamma)
 
     def converge_pitch(self, gamma_of_pitch, friction, iterations=40, tol=1e-6):

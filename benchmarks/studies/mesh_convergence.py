@@ -1,4 +1,4 @@
-"""Mesh-convergence and tip-gridding study of the open-water solution (docs/bem.md).
+"""Mesh-convergence and tip-gridding study of the open-water solution (docs/validation.md).
 
     python benchmarks/studies/mesh_convergence.py [--case dtmb4119] [--meshes 20,16 40,32]
         [--J 0.5,0.833] [--tip 1.0] [--radial-spacing cosine half-cosine]
@@ -8,7 +8,7 @@
 
 For each mesh (NC chordwise panels per side, MC radial) and each J: KT, 10 KQ (viscous and
 inviscid), eta, the convergence flags and the circulation's odd-even content
-(``circulation_oscillation``: ``solver.odd_even_content``, docs/bem.md "Radial
+(``circulation_oscillation``: ``solver.odd_even_content``, docs/validation.md "DTMB 4119 mesh
 convergence"), with the case's solver settings (DTMB 4119: pressure Kutta and aligned wake
 from the undisturbed pitch) unless ``--kutta`` / ``--wake`` replace them, Re(0.7R) from the
 case or each of ``--reynolds``. Prints a table and writes JSON (a list of rows).

@@ -1,12 +1,12 @@
-"""Strip boundary-layer check of the friction correction (docs/bem.md, "Is the torque gap
-friction?").
+"""Strip boundary-layer check of the friction correction (docs/validation.md, "What we tried":
+"Is it friction?").
 
     python benchmarks/studies/strip_boundary_layer.py [--case dtmb4119] [--panels 20,24]
         [--J 0.5,0.7,0.833,0.9,1.0,1.1] [--json FILE]
 
 The solver's viscous correction is a strip friction line (ITTC-57 C_F at the strip Reynolds
 number times Hoerner's form factor, ``diffprop.bem.forces``): the same section drag at every
-J. docs/bem.md reads the torque error's change of sign along the curve (too low at J = 0.5,
+J. docs/validation.md reads the torque error's change of sign along the curve (too low at J = 0.5,
 too high at 0.833 and 0.9) as a loading-dependent profile drag that such a line cannot have.
 This script tests that reading with the textbook integral boundary layer of a 2-D section,
 run on each strip's own computed surface-speed distribution (no coupling back to the

@@ -1,5 +1,5 @@
-"""Pressure drag and Kutta-Joukowski ratio of a lifting elliptic wing (docs/bem.md, "Is the
-torque a pressure-integration error?").
+"""Pressure drag and Kutta-Joukowski ratio of a lifting elliptic wing (docs/validation.md, "What we
+tried": "Is the torque gap a pressure-integration error?").
 
     python benchmarks/studies/wing_drag.py [--panels 20,40] [--aspect-ratio 8]
         [--sections 0.06,0.025,0 0.06,0,4] [--kutta pressure] [--json FILE]

@@ -1,10 +1,11 @@
 """Spanwise convergence of a lifting elliptic wing: our panel method against an independent
-vortex-lattice reference (docs/bem.md, "Radial convergence near a zero-chord tip").
+vortex-lattice reference (docs/validation.md, "Bodies with known answers").
 
-    python benchmarks/studies/wing_span_convergence.py [--aspect-ratio 8] [--panel-strips 12,24,48,96]
-        [--vlm-strips 12,24,48,96,192,384] [--kutta linear pressure] [--json FILE]
+    python benchmarks/studies/wing_span_convergence.py [--aspect-ratio 8]
+        [--panel-strips 12,24,48,96] [--vlm-strips 12,24,48,96,192,384]
+        [--kutta linear pressure] [--json FILE]
 
-The propeller's radial mesh study (docs/bem.md) found KT falling by 2-3 % per doubling of the
+The propeller's radial mesh study (docs/validation.md) found KT falling by 2-3 % per doubling of the
 radial strips, the outer span unloading. A blade with DTMB 4119's zero tip chord
 (c ~ sqrt(1 - r/R)) shares its tip with an elliptic wing, so this script measures how a
 lifting-surface solution of that wing converges with spanwise refinement:

@@ -96,7 +96,7 @@ GROUPED_PAIRS_PER_CHUNK = 1 << 22
 #: alternated in one process, 2026-12-21: 0.575 s unsliced, 0.493 s in 2 slices, 0.366 s in
 #: 8, 1.24 s in 16; the PROPAN-size solve_with_wake compiles in 8.3-8.6 s sliced against
 #: 5.8-6.2 s; default-mesh pass compile 0.89 / 1.33 / 2.70 s for 1 / 2 / 8 slices, so small
-#: passes, where the pass costs little, keep one slice; docs/bem.md, Speed)
+#: passes, where the pass costs little, keep one slice; docs/performance.md)
 GROUPED_SLICES = 8
 GROUPED_SLICE_MIN_PAIRS = 1 << 25
 #: row blocks of the grouped (wake) far pass' VJP, in pairs: its dozen (B, P) cotangent arrays

@@ -10,7 +10,7 @@ Steps (paper Fig. 8; eqs. 2-9):
    condition (linear Morino or iterative pressure Kutta), surface velocity, pressure, forces
    with the strip friction correction.
 
-Wake pitch (docs/bem.md):
+Wake pitch (docs/theory.md):
 * ``"undisturbed"``: P_w = max(J D, floor * P(r)) (smooth maximum), the hydrodynamic pitch of
   the undisturbed inflow with a floor at ``wake_pitch_floor`` times the blade pitch so that J
   near 0 does not collapse the sheet;
@@ -341,7 +341,7 @@ def flow_for_wake_matrix(model: OpenWaterModel, body, w, advance_ratio,
                          conditions: OpenWaterConditions, *, kutta, tolerance, max_iterations,
                          dissipation=solver.KUTTA_DISSIPATION):
     """The flow (potential, wake jumps, velocity, pressure) for a given wake matrix ``w``. The
-    wake enters the solve only through W (docs/bem.md, one factorisation for all J), so W is
+    wake enters the solve only through W (docs/theory.md, one factorisation for all J), so W is
     the whole dependence of the flow on the sheet's shape: ``body`` (``bem_body``) gives the
     blade and hub patches, whose panels carry the inflow and the pressures (so it must be
     built from the same mesh as ``model`` where the geometry is differentiated); its wake

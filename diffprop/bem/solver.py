@@ -32,7 +32,7 @@ jumps (a Woodbury-type low-rank update). The Kutta condition then is an MC x MC 
   carry a small fourth-difference dissipation across the strips
   (:data:`KUTTA_DISSIPATION`, :func:`kutta_dissipation`), which removes an odd-even
   (sawtooth) mode of the circulation that equal pressure alone cannot see on fine radial
-  meshes (docs/bem.md, "Radial convergence").
+  meshes (docs/validation.md, "DTMB 4119 mesh convergence").
 
 The large linear solves use ``jax.lax.custom_linear_solve`` with the LU factors (held out
 of the differentiated path), so reverse mode costs one adjoint (transposed) solve.
@@ -344,7 +344,7 @@ KUTTA_CONDITIONS = ("pressure", "linear", "pressure-te")
 
 # Weight of the pressure Kutta's fourth-difference dissipation (:func:`kutta_dissipation`),
 # applied as KUTTA_DISSIPATION (M' / KUTTA_DISSIPATION_STRIPS)^2 for M' strips, so that it
-# vanishes like h^2 on smooth solutions. Chosen on DTMB 4119 at J = 0.833 (docs/bem.md,
+# vanishes like h^2 on smooth solutions. Chosen on DTMB 4119 at J = 0.833 (docs/validation.md,
 # "Radial convergence"): it leaves the default 20 x 24 mesh's inviscid KT unchanged to 5
 # digits and lets 80 and 96 strips converge. A first version without the (M'/48)^2 factor,
 # acting on the jumps rather than on their correction to the Morino ones, did not converge
@@ -514,7 +514,7 @@ def trailing_edge_extrapolation(body: BemBody):
     ~ sqrt((1 - x)/x)), so p is extrapolated linearly in sqrt(s) to s = 0:
     w = sqrt(s_1) / (sqrt(s_2) - sqrt(s_1)). Equal pressure at the panel centroids ("pressure")
     imposes zero loading half a panel upstream of the edge, which unloads the aft chord by an
-    amount that shrinks with the trailing-edge panel (docs/bem.md, mesh convergence). Arc
+    amount that shrinks with the trailing-edge panel (docs/validation.md, mesh convergence). Arc
     lengths, not distances to the edge: on a strip of vanishing chord (a wing tip) the second
     centroid can lie nearer the edge's midpoint than the first.
     """

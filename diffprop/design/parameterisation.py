@@ -295,7 +295,7 @@ def offsets_at(space: DesignSpace, x, r_R) -> dict:
 
     The smooth B-spline offset itself, not its radial interpolation through the table
     stations (pchip for chord and thickness; a linear-in-data spline for pitch, camber, skew
-    and rake, see docs/design.md).
+    and rake, see docs/sections.md).
     """
     r = np.asarray(r_R, dtype=float)
     lo = space.knots[0][0] if space.knots else 0.0

@@ -54,7 +54,7 @@ def _cosine(k):
 _CHORDWISE_RULES = {
     "cosine": _cosine,
     # cosine in u = k^2: the first node at x ~ (pi / NC^2)^2 / 4, a fraction of the
-    # leading-edge radius, so the suction peak is resolved (docs/bem.md)
+    # leading-edge radius, so the suction peak is resolved (docs/validation.md)
     "cosine-le": lambda k: _cosine(k**2),
     "uniform": lambda k: k,
 }

@@ -20,7 +20,7 @@ written as ``(w1 + w2) delta_{k-1} delta_k / (w1 delta_k + w2 delta_{k-1})`` and
 the double-``where`` trick (the denominator is replaced by 1 wherever the branch is not taken),
 so zero or sign-changing secants yield slope 0 with gradient 0, never NaN. pchip is, however,
 not *linear* in the data: at a flat column (all secants 0) it is only positively homogeneous,
-and AD returns the frozen-slope branch (5e-2 off a central difference, docs/design.md).
+and AD returns the frozen-slope branch (5e-2 off a central difference, docs/sections.md).
 
 **Not-a-knot cubic spline** (pitch, camber, skew, rake: :func:`spline_slopes`,
 :func:`spline_interpolate`).
