@@ -61,6 +61,16 @@ from diffprop.hull.wave import check_wave_depth, minimum_axis_depth, wave_estima
 from diffprop.io.case import Case, Section, load_case
 from diffprop.io.tables import read_table
 
+#: keys of ``[water]``
+WATER_KEYS = ("kind", "temperature_C", "salinity_g_kg")
+#: keys of ``[hull]`` (``appendages``: the array of tables ``[[hull.appendages]]``)
+HULL_KEYS = ("length_m", "diameter_m", "length_diameter_ratio", "displacement_t",
+             "prismatic_coefficient", "nose_length_m", "tail_length_m", "nose_share",
+             "nose_index", "tail_angle_deg", "wetted_area_m2", "form_factor",
+             "correlation_allowance", "appendages")
+#: keys of each ``[[hull.appendages]]`` table
+APPENDAGE_KEYS = ("name", "kind", "count", "chord_m", "span_m", "span_chord_ratio",
+                  "planform_area_m2", "thickness_chord_ratio", "section", "form_factor")
 #: keys of ``[conditions.NAME]`` that the resistance stage reads
 CONDITION_KEYS = ("speed_kn", "axis_depth_m", "resistance")
 #: keys of ``[conditions.NAME.resistance]``

@@ -37,6 +37,12 @@ from diffprop.io.hull_case import load_water
 DEFAULT_ADVANCE_RATIOS = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
 DEFAULT_FRICTION_LINE = FRICTION_LINES[0]          # "ittc78"
 MAX_SECTION_DRAG = 0.05
+#: keys of ``[conditions.openwater]``
+OPENWATER_CONDITION_KEYS = ("shaft_speed_rps", "reynolds_07R", "advance_ratios",
+                            "shaft_depth_m", "atmospheric_pressure_Pa", "friction_line",
+                            "section_drag")
+#: keys of ``[bem]``
+BEM_KEYS = ("kutta", "wake_pitch", "wake_pitch_floor")
 
 
 @dataclass(frozen=True)
