@@ -36,7 +36,9 @@ This module imports nothing from :mod:`diffprop.bem`; the solver takes plain arr
 from __future__ import annotations
 
 import math
+from functools import partial
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -103,6 +105,7 @@ def _radial_moment(radius, mean, lo, hi):
     return jnp.sum(m0 * sq + slope * (cube - r0 * sq))
 
 
+@jax.jit
 def volumetric_mean_axial(field: WakeField):
     """Volumetric mean of vx / V_S over hub..tip (module docstring; the effective 1 - w).
 
@@ -120,6 +123,7 @@ def scale_to_wake_fraction(field: WakeField, wake_fraction) -> WakeField:
     return replace(field, axial=field.axial * factor)
 
 
+@jax.jit
 def circumferential_mean(field: WakeField, radius_ratio):
     """``(vx_mean, vt_mean, vr_mean)`` at ``radius_ratio`` (any shape): the theta means of the
     three components (periodic trapezoid, exact for the interpolant), linear in r between grid
@@ -132,6 +136,7 @@ def circumferential_mean(field: WakeField, radius_ratio):
     return tuple(out)
 
 
+@partial(jax.jit, static_argnames="component")
 def harmonics(field: WakeField, orders, component: str = "axial"):
     """Circumferential harmonics of one component at each grid radius.
 
@@ -152,6 +157,7 @@ def harmonics(field: WakeField, orders, component: str = "axial"):
     return amplitude, -jnp.arctan2(im, re)
 
 
+@jax.jit
 def distortion_coefficient(field: WakeField):
     """DC(r) = (vx_max(r) - vx_min(r)) / vx_mean(r) at each grid radius.
 
@@ -163,6 +169,7 @@ def distortion_coefficient(field: WakeField):
 
 
 # ---- sampling ----------------------------------------------------------------------------------
+@jax.jit
 def sample(field: WakeField, r_R, theta_rad):
     """``(vx, vt, vr) / V_S`` at broadcasting ``r_R`` and ``theta_rad`` (wake convention).
 
@@ -221,6 +228,31 @@ def uniform_wake(wake_fraction, hub_radius_ratio, radial_points: int = 11,
                      radial=zeros, hub_radius_ratio=jnp.asarray(h), source="uniform model")
 
 
+@partial(jax.jit, static_argnums=tuple(range(2, 11)))
+def _cruciform_field(w, h, plane_angles_deg, power_law_exponent, deficit_depth, deficit_width_deg,
+                     reference_radius_ratio, depth_exponent, width_exponent, radial_points,
+                     theta_points) -> WakeField:
+    """The cruciform model's grid (:func:`cruciform_wake`), one compiled program."""
+    r = h + (1.0 - h) * jnp.linspace(0.0, 1.0, radial_points)
+    th = jnp.arange(theta_points) * (2.0 * jnp.pi / theta_points)
+    depth = deficit_depth * (reference_radius_ratio / r) ** depth_exponent
+    width = jnp.deg2rad(deficit_width_deg) * (reference_radius_ratio / r) ** width_exponent
+    deficit = jnp.zeros((radial_points, theta_points))
+    for angle in plane_angles_deg:
+        d_theta = jnp.mod(th - math.radians(angle) + jnp.pi, 2.0 * jnp.pi) - jnp.pi
+        deficit = deficit + depth[:, None] * jnp.exp(
+            -0.5 * (d_theta[None, :] / width[:, None]) ** 2)
+    profile = jnp.broadcast_to((r**power_law_exponent)[:, None], deficit.shape)
+    zeros = jnp.zeros_like(deficit)
+
+    def field(axial):
+        return WakeField(radius_ratio=r, theta_rad=th, axial=axial, tangential=zeros,
+                         radial=zeros, hub_radius_ratio=h, source="cruciform model")
+
+    c = ((1.0 - w) + volumetric_mean_axial(field(deficit))) / volumetric_mean_axial(field(profile))
+    return field(c * profile - deficit)
+
+
 def cruciform_wake(wake_fraction, hub_radius_ratio, stern_planes: int = 4, *,
                    plane_angles_deg=None, power_law_exponent: float = 1.0 / 7.0,
                    deficit_depth: float = 0.15, deficit_width_deg: float = 5.0,
@@ -253,24 +285,11 @@ def cruciform_wake(wake_fraction, hub_radius_ratio, stern_planes: int = 4, *,
     if len(plane_angles_deg) != stern_planes:
         raise CaseError(f"cruciform_wake: {len(plane_angles_deg)} plane angles for "
                         f"{stern_planes} stern planes")
-    r = jnp.linspace(h, 1.0, radial_points)
-    th = jnp.arange(theta_points) * (2.0 * jnp.pi / theta_points)
-    depth = deficit_depth * (reference_radius_ratio / r) ** depth_exponent
-    width = jnp.deg2rad(deficit_width_deg) * (reference_radius_ratio / r) ** width_exponent
-    deficit = jnp.zeros((radial_points, theta_points))
-    for angle in plane_angles_deg:
-        d_theta = jnp.mod(th - math.radians(angle) + jnp.pi, 2.0 * jnp.pi) - jnp.pi
-        deficit = deficit + depth[:, None] * jnp.exp(
-            -0.5 * (d_theta[None, :] / width[:, None]) ** 2)
-    profile = jnp.broadcast_to((r**power_law_exponent)[:, None], deficit.shape)
-    zeros = jnp.zeros_like(deficit)
-
-    def field(axial):
-        return WakeField(radius_ratio=r, theta_rad=th, axial=axial, tangential=zeros,
-                         radial=zeros, hub_radius_ratio=jnp.asarray(h), source="cruciform model")
-
-    c = ((1.0 - w) + volumetric_mean_axial(field(deficit))) / volumetric_mean_axial(field(profile))
-    result = field(c * profile - deficit)
+    result = _cruciform_field(jnp.asarray(w), jnp.asarray(h), tuple(map(float, plane_angles_deg)),
+                              float(power_law_exponent), float(deficit_depth),
+                              float(deficit_width_deg), float(reference_radius_ratio),
+                              float(depth_exponent), float(width_exponent), int(radial_points),
+                              int(theta_points))
     vmin = float(jnp.min(result.axial))
     if vmin <= 0.0:
         raise CaseError(f"cruciform_wake: w = {w:g} with deficit_depth = {deficit_depth:g} gives "
