@@ -38,7 +38,13 @@ from diffprop._pytree import pytree_dataclass, static_field
 from diffprop.bem import influence
 from diffprop.bem import openwater as ow
 from diffprop.bem.anderson import anderson_start, anderson_step
-from diffprop.bem.cavitation import smooth_minimum
+from diffprop.bem import behind as bh
+from diffprop.bem.cavitation import (
+    cavitation_margin,
+    margin_aggregate,
+    sigma_local,
+    smooth_minimum,
+)
 from diffprop.design.parameterisation import DesignSpace, design_vector, to_propeller
 
 
@@ -58,7 +64,8 @@ def _flow_pitch(model, body, w, advance_ratio, conditions, settings):
     flow = ow.flow_for_wake_matrix(model, body, w, advance_ratio, conditions,
                                    **_flow_options(settings))
     return ow.aligned_wake_pitch(model, flow, advance_ratio, conditions.shaft_speed_rps,
-                                 settings.wake_pitch_floor)
+                                 settings.wake_pitch_floor,
+                                 inflow=ow.radial_inflow_of(conditions))
 
 
 def _wake_and_pitch(model, near_wake, advance_ratio, conditions, settings, p):
@@ -322,15 +329,19 @@ def _evaluate(space, x, near_body, near_wake, pitch_ref, j, conditions, *, setti
                           options)
 
 
-def _evaluate_body(space, x, near_body, near_wake, pitch_ref, j, conditions, settings, options):
-    prop = to_propeller(space, x)
+def _solve_body(prop, near_body, near_wake, pitch_ref, j, conditions, settings, options):
+    """(model, flow, forces, wake_ok, wake_change) of the propeller ``prop``: the traced
+    solve shared by the open-water and the behind-hull functions (``conditions.inflow``,
+    ``openwater.radial_inflow_of``)."""
     model = ow.build_model(prop, options, near_body)
     if settings.wake_pitch == "aligned":
         pitch, w, wake_ok, wake_change = _fixed_point_pitch(model, near_wake, j, conditions,
                                                             settings, pitch_ref)
         wake_nodes = ow.wake_nodes_for(model, pitch)
     else:
-        pitch = ow.undisturbed_wake_pitch(model, j, settings.wake_pitch_floor)
+        pitch = ow.undisturbed_wake_pitch(model, j, settings.wake_pitch_floor,
+                                          inflow=ow.radial_inflow_of(conditions),
+                                          shaft_speed_rps=conditions.shaft_speed_rps)
         wake_nodes = ow.wake_nodes_for(model, pitch)     # one sheet for W and the body
         w = ow.wake_matrix(model, wake_nodes, near_wake)
         wake_ok = jnp.asarray(True)
@@ -339,6 +350,13 @@ def _evaluate_body(space, x, near_body, near_wake, pitch_ref, j, conditions, set
     body = ow.bem_body(model.mesh, wake_nodes)
     flow, forces = ow.flow_and_forces(model, body, w, j, conditions, **_flow_options(settings),
                                       friction=settings.friction)
+    return model, flow, forces, wake_ok, wake_change
+
+
+def _evaluate_body(space, x, near_body, near_wake, pitch_ref, j, conditions, settings, options):
+    prop = to_propeller(space, x)
+    model, flow, forces, wake_ok, wake_change = _solve_body(
+        prop, near_body, near_wake, pitch_ref, j, conditions, settings, options)
     mesh = model.mesh
     nc, mc = mesh.chordwise_panels, mesh.radial_panels
     d, n = prop.diameter_m, conditions.shaft_speed_rps
@@ -374,4 +392,148 @@ def open_water_sensitivities(space: DesignSpace, x, advance_ratio, *, mesh_optio
     }
 
 
-__all__ = ["OpenWaterFunction", "open_water_function", "open_water_sensitivities"]
+# ----------------------------------------------------------------------------------------
+# Behind the hull (issue 28, item 2): the key blade in the circumferential-mean wake
+
+
+@pytree_dataclass
+class BehindFunction:
+    """The pure function ``(x, n) -> dict`` that :func:`behind_function` returns (a pytree,
+    as :class:`OpenWaterFunction`): the key-blade solve in the radial inflow
+    ``conditions.inflow`` at the design vector x and shaft speed n.
+
+        f = behind_function(space, inflow, 8.0, ...)
+        f(x)["thrust_N"]                                  # at the reference shaft speed
+        jax.grad(lambda x, n: f(x, shaft_speed_rps=n)["thrust_N"], argnums=(0, 1))(x, 8.0)
+
+    The pair lists and the starting wake pitch are fixed at the reference (x_ref, n_ref);
+    values and derivatives stay exact as long as the sheet stays within their margin
+    (rebuild ``f`` when x or n move far, as an optimiser rebuilds open-water functions).
+    """
+
+    space: DesignSpace
+    near_body: influence.NearPairs
+    near_wake: influence.NearPairs
+    wake_pitch_ref: jax.Array
+    shaft_speed_rps: jax.Array
+    conditions: object                      # bem.behind.BehindConditions (with the inflow)
+    cavitation: object                      # bem.cavitation.CavitationConditions or None
+    settings: ow.SolverSettings = static_field()
+    options: object = static_field()        # the resolved MeshOptions
+    blade_angles: int = static_field(default=72)
+
+    def __call__(self, x, shaft_speed_rps=None, *, forward_mode: bool = False):
+        """The outputs at design ``x`` and shaft speed ``shaft_speed_rps`` (rps; default the
+        reference), see :func:`behind_function`. ``forward_mode`` as for
+        :class:`OpenWaterFunction`."""
+        n = self.shaft_speed_rps if shaft_speed_rps is None else shaft_speed_rps
+        return _evaluate_behind(self.space, jnp.asarray(x, float), jnp.asarray(n, float),
+                                self.near_body, self.near_wake, self.wake_pitch_ref,
+                                self.conditions, self.cavitation, settings=self.settings,
+                                options=self.options, blade_angles=self.blade_angles,
+                                forward_mode=forward_mode)
+
+
+def behind_function(space: DesignSpace, inflow, shaft_speed_rps: float, *, mesh_options=None,
+                    conditions: ow.OpenWaterConditions | None = None,
+                    settings: ow.SolverSettings | None = None, cavitation=None,
+                    blade_angles: int = 72, x_ref=None,
+                    pair_list_lengths=None) -> BehindFunction:
+    """A pure function (x, n) -> dict behind the hull (a :class:`BehindFunction`).
+
+    ``inflow``: a ``bem.kinematics.RadialInflow`` (circumferential means of the effective
+    wake, v_t positive clockwise seen from aft); ``shaft_speed_rps``: the reference n (the
+    reference solve, ``bem.behind.solve_in_wake``, fixes the pair lists and the starting
+    pitch); ``conditions``: water and friction (their shaft speed is replaced by n).
+    ``cavitation`` (``bem.cavitation.CavitationConditions``, optional) adds the margins at
+    ``blade_angles`` key-blade angles theta_k = 2 pi k / N (wake-table theta, 0 at 12 o'clock).
+
+    Outputs (scalars unless said): thrust_N, torque_Nm, KT = T / (rho n^2 D^4),
+    KQ = Q / (rho n^2 D^5), eta = eta_B = J KT / (2 pi KQ), J = V_A / (n D) (V_A the
+    volumetric mean of v_x over hub..tip), KT_inviscid, KQ_inviscid, Cp_min_soft (MC,) (KS
+    per strip of (p - p_inf) / (0.5 rho n^2 D^2), as open water), Cp_min_local_soft (MC,)
+    (KS per strip on 0.5 rho V_R(r)^2), kutta_converged, wake_converged, wake_change; with
+    ``cavitation``: sigma_local (MC, N), cavitation_margin (MC, N) =
+    sigma_local + Cp_min_local_soft, cavitation_margin_soft (KS over all,
+    ``cavitation.margin_aggregate``) and cavitation_margin_min (the hard minimum; the KS
+    bias is their difference). Gradients w.r.t. x and n: ``jax.grad``/``jax.jacrev``; the
+    wake alignment is the open-water implicit fixed point (module docstring).
+    """
+    conditions = conditions or ow.OpenWaterConditions()
+    settings = settings or ow.SolverSettings()
+    x_ref = design_vector(space) if x_ref is None else jnp.asarray(x_ref, float)
+    prop_ref = to_propeller(space, x_ref)
+    bh.check_inflow_covers(inflow, *bh.hub_tip_radii(prop_ref))
+    options = ow.resolve_options(prop_ref, mesh_options)
+    aligned = settings.wake_pitch == "aligned"
+    model_ref = ow.prepare(prop_ref, options, assemble=aligned)
+    cond = bh.behind_conditions(inflow, jnp.asarray(float(shaft_speed_rps)), conditions)
+    if aligned:
+        point_ref = bh.solve_in_wake(model_ref, inflow, shaft_speed_rps, conditions, settings)
+        wake_pitch_ref, wake_nodes_ref = point_ref.wake_pitch_m, point_ref.wake_nodes
+    else:
+        wake_pitch_ref = bh._undisturbed_pitch_jit(model_ref, cond,
+                                                   floor=settings.wake_pitch_floor)
+        wake_nodes_ref = ow._wake_nodes_jit(model_ref, wake_pitch_ref)
+    near_body, near_wake = fixed_pair_lists(model_ref, wake_nodes_ref)
+    if pair_list_lengths is not None:
+        body_length, wake_length = pair_list_lengths
+        near_body = influence.pad_to_length(near_body, body_length,
+                                            name="pair_list_lengths[0] (body)")
+        near_wake = influence.pad_to_length(near_wake, wake_length,
+                                            name="pair_list_lengths[1] (wake)")
+    return BehindFunction(
+        space=space, near_body=near_body, near_wake=near_wake,
+        wake_pitch_ref=jax.lax.stop_gradient(wake_pitch_ref),
+        shaft_speed_rps=jnp.asarray(float(shaft_speed_rps)), conditions=cond,
+        cavitation=cavitation, settings=settings, options=options,
+        blade_angles=int(blade_angles))
+
+
+@partial(jax.jit, static_argnames=("settings", "options", "blade_angles", "forward_mode"))
+def _evaluate_behind(space, x, n, near_body, near_wake, pitch_ref, conditions, cavitation, *,
+                     settings, options, blade_angles, forward_mode=False):
+    if forward_mode:
+        with influence.forward_mode_kernels():
+            return _evaluate_behind_body(space, x, n, near_body, near_wake, pitch_ref,
+                                         conditions, cavitation, settings, options,
+                                         blade_angles)
+    return _evaluate_behind_body(space, x, n, near_body, near_wake, pitch_ref, conditions,
+                                 cavitation, settings, options, blade_angles)
+
+
+def _evaluate_behind_body(space, x, n, near_body, near_wake, pitch_ref, conditions, cavitation,
+                          settings, options, blade_angles):
+    prop = to_propeller(space, x)
+    cond = bh.behind_conditions(conditions.inflow, n, conditions)
+    j = bh.behind_advance_ratio(prop, cond.inflow, n)
+    model, flow, forces, wake_ok, wake_change = _solve_body(
+        prop, near_body, near_wake, pitch_ref, j, cond, settings, options)
+    mesh = model.mesh
+    nc, mc = mesh.chordwise_panels, mesh.radial_panels
+    d, rho = prop.diameter_m, cond.density_kg_m3
+    cp = flow.pressure[: 2 * nc * mc].reshape(2 * nc, mc) / (0.5 * rho * n**2 * d**2)
+    cp_local, _ = bh.local_pressure_coefficient(model, flow, cond)
+    cp_min_local = smooth_minimum(cp_local, axis=0)
+    out = dict(thrust_N=forces.thrust_N, torque_Nm=forces.torque_Nm,
+               KT=forces.thrust_coefficient, KQ=forces.torque_coefficient,
+               eta=forces.efficiency, J=j, KT_inviscid=forces.thrust_coefficient_inviscid,
+               KQ_inviscid=forces.torque_coefficient_inviscid,
+               Cp_min_soft=smooth_minimum(cp, axis=0), Cp_min_local_soft=cp_min_local,
+               kutta_converged=flow.kutta_converged, wake_converged=wake_ok,
+               wake_change=wake_change)
+    if cavitation is not None:
+        r = model.strips.radius_m
+        vx, vt = cond.inflow.at(r)
+        theta = 2.0 * jnp.pi * jnp.arange(blade_angles) / blade_angles
+        sigma = sigma_local(r[:, None], theta[None, :], vx[:, None], vt[:, None], n,
+                            mesh.rotation, cavitation, rho)
+        margin = cavitation_margin(cp_min_local[:, None], sigma)
+        out.update(sigma_local=sigma, cavitation_margin=margin,
+                   cavitation_margin_soft=margin_aggregate(margin),
+                   cavitation_margin_min=jnp.min(margin))
+    return out
+
+
+__all__ = ["BehindFunction", "OpenWaterFunction", "behind_function", "open_water_function",
+           "open_water_sensitivities"]
