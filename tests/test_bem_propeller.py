@@ -135,40 +135,66 @@ def design_point(dtmb):
     return model, ow.solve_point(model, 0.833, owc.conditions, owc.settings)
 
 
+#: measured sets (diffprop/cases/dtmb4119_openwater.csv): at J = 0.833 the OpenProp set's
+#: KT 0.150 (eta 0.7102) and the ITTC/Jessup design point's 0.146 (eta 0.691), 10KQ 0.280 in both
+DESIGN_POINT_KT = (0.150, 0.146)
+DESIGN_POINT_10KQ = 0.280
+DESIGN_POINT_ETA = (0.7102, 0.691)
+
+
 def test_dtmb4119_design_point_against_experiment(design_point):
-    """DTMB 4119 at J = 0.833, default mesh (20 x 24, half-cosine radial), pressure Kutta,
-    aligned wake, strip friction (ITTC-57) at Re(0.7R) = 1e6. Measured: KT = 0.150 (OpenProp
-    set, rounded to 0.005) or 0.146 (Jessup), 10 KQ = 0.280, eta 0.71. Achieved (docs/bem.md,
-    2026-12-13, with the tip closure over the outer 1.25 % of the span): KT 0.1513 (+0.8 % of
-    0.150, +3.6 % of 0.146), 10 KQ 0.2973 (+6.2 %), eta 0.674 (-5.0 %). KT is held to the
-    issue's target (3 % of either value); the targets for KQ (4 %) and eta (3 %) are NOT met
-    and their bounds below guard the achieved state plus about one point."""
+    """DTMB 4119 at J = 0.833 with the defaults: the built-in case (Re(0.7R) = 1e6, ITTC-1978
+    smooth-blade section drag C_D = 2 (1 + 2 t/c)(0.044 Re^-1/6 - 5 Re^-2/3)), the design mesh
+    (20 x 24, half-cosine radial), pressure Kutta, aligned wake.
+
+    Tolerances are issue 27's ruling 1: KT within 3 % and eta within 3 % of either measured
+    set (OpenProp's tabulated Jessup curve, 0.150 / 0.7102, is rounded to 0.005; the quoted
+    ITTC design point is 0.146 / 0.691, so the two differ by 2.7 % themselves), 10KQ within
+    5 % (the ruling's 0.7 <= J <= 0.9 band). The section drag is the ITTC's own propeller
+    method for a smooth model blade, not a tuning choice. Achieved: KT 0.1524 (+1.6 % of
+    0.150), 10KQ 0.2905 (+3.7 %), eta 0.695 (-2.1 % of 0.7102, +0.6 % of 0.691)."""
     _, p = design_point
     f = p.forces
     kt, kq, eta = float(f.thrust_coefficient), float(f.torque_coefficient), float(f.efficiency)
-    assert min(abs(kt / 0.150 - 1), abs(kt / 0.146 - 1)) < 0.03, kt
-    assert abs(10 * kq / 0.280 - 1) < 0.07, kq
-    assert abs(eta / 0.71 - 1) < 0.06, eta
+    assert min(abs(kt / m - 1) for m in DESIGN_POINT_KT) < 0.03, kt
+    assert abs(10 * kq / DESIGN_POINT_10KQ - 1) < 0.05, kq
+    assert min(abs(eta / m - 1) for m in DESIGN_POINT_ETA) < 0.03, eta
     assert bool(p.flow.kutta_converged) and bool(p.wake_converged)
 
 
-def test_dtmb4119_circulation_against_experiment(design_point, dtmb):
-    """Radial circulation G = Gamma / (2 pi R V_A) at J = 0.833 against Jessup's LDV values
-    ("viscous corrected"), as a fraction of the measured peak (0.0337) over 0.3 <= r/R <= 0.9.
-    Achieved 2026-12-13 (default 20 x 24 mesh): +7 .. +13 % (ours above the measurement at every
-    radius but 0.9, -7 %; peak 0.0365). The issue's 10 % target is NOT met at 0.30 and 0.70;
-    the bound 15 % guards the achieved state (docs/bem.md)."""
-    model, p = design_point
-    from diffprop.io.case import load_case
-
+def _measured_circulation():
     path = load_case("dtmb4119").resolve("dtmb4119_circulation.csv")
     cols, _ = read_table(path, required=("r_R", "G"))
+    return cols["r_R"], cols["G"]
+
+
+def test_dtmb4119_circulation_shape_against_experiment(design_point):
+    """Radial circulation G = Gamma / (2 pi R V_A) at J = 0.833 against Jessup's LDV values
+    ("viscous corrected"), compared in SHAPE, G(r) / max G, within 10 % of the measured shape
+    at each measured radius over 0.35 <= r/R <= 0.875 (issue 27, ruling 2).
+
+    Why the shape: Jessup's measured G integrates to about 11 % less thrust than his own KT,
+    so its absolute level is not consistent with the measured KT that the solver matches
+    (+1.6 %); outside the band the measured points scatter (the one at r/R = 0.90 lies above
+    the one at 0.875; inboard of 0.35 the hub boundary layer). The band's outer point is
+    Jessup's r/R = 0.87571 (the ruling's "0.875"). Achieved (default case and mesh): shape
+    within -2.9 .. +4.9 % (largest at r/R = 0.70).
+
+    The absolute ratio G / G_measured is held to 1.0 .. 1.2 in the same band: the solution
+    lies above the measurement everywhere there, by about the 11 % that the measured G falls
+    short of the measured thrust. Achieved: 1.05 .. 1.14 (peak G 0.0366 against 0.0337,
+    ratio 1.08)."""
+    model, p = design_point
+    r_m, g_m = _measured_circulation()
     r = np.asarray(p.strip_radius_m) / float(model.mesh.radius_m)
     g = np.asarray(p.circulation)
-    sel = (cols["r_R"] >= 0.3) & (cols["r_R"] <= 0.9)
-    ours = np.interp(cols["r_R"][sel], r, g)
-    err = np.abs(ours - cols["G"][sel]) / cols["G"].max()
-    assert err.max() < 0.15, err
+    sel = (r_m >= 0.35) & (r_m <= 0.876)
+    assert sel.sum() == 11, r_m[sel]
+    ours = np.interp(r_m[sel], r, g)
+    shape_error = (ours / g.max()) / (g_m[sel] / g_m.max()) - 1.0
+    assert np.abs(shape_error).max() < 0.10, shape_error
+    ratio = ours / g_m[sel]
+    assert np.all((ratio > 1.0) & (ratio < 1.2)), ratio
 
 
 def test_tip_strips_follow_the_elliptic_closure_at_heavy_loading(design_point, dtmb):
@@ -206,21 +232,37 @@ def test_tip_strips_follow_the_elliptic_closure_at_heavy_loading(design_point, d
     assert np.max(np.abs(pressure[:, -k:])) < 1.5 * anchor_peak
 
 
+#: issue 27, ruling 1: tolerance on KT and on 10KQ (fractions of the measured value) per J
+CURVE_KT_TOLERANCE = {0.5: 0.04, 0.7: 0.04, 0.833: 0.03, 0.9: 0.04}
+CURVE_10KQ_TOLERANCE = {0.5: 0.06, 0.7: 0.05, 0.833: 0.05, 0.9: 0.05}
+
+
 @pytest.mark.slow
 def test_dtmb4119_open_water_curve(dtmb):
-    """The whole measured curve 0.5 <= J <= 0.9 at the default mesh (docs/bem.md, 2026-12-13:
-    KT -2.4 .. +3.0 %, 10KQ -4.4 .. +7.0 %). KT is held to the issue's 4 % (or 0.005); 10KQ,
-    which misses the 4 % at J = 0.5 (-4.4 %), 0.833 (+6.2 %) and 0.9 (+7.0 %), to 8 %, a guard
-    of the achieved state."""
+    """The measured curve 0.5 <= J <= 0.9 with the defaults (built-in case: Re(0.7R) = 1e6,
+    ITTC-1978 smooth-blade section drag; design mesh 20 x 24; aligned wake), the command
+    ``diffprop openwater --case dtmb4119 --J 0.5,0.7,0.833,0.9``.
+
+    Tolerances are issue 27's ruling 1: KT within 4 % (3 % at the design point J = 0.833, of
+    either measured set), 10KQ within 5 % for 0.7 <= J <= 0.9 and 6 % at J = 0.5 (the heavily
+    loaded point, where the strip friction line is least like the test's partly laminar blade
+    and the aligned wake's lifting-line relations are least accurate), against OpenProp's
+    tabulation of Jessup's curve (rounded to 0.005). Achieved: KT +3.3 / +1.9 / +1.6 / -1.4 %,
+    10KQ -5.7 / -0.2 / +3.7 / +4.0 % at J = 0.5 / 0.7 / 0.833 / 0.9. Past J = 0.9 the
+    relative errors grow as KT and KQ go to zero (J = 1.0: KT +5 %; 1.1: +11 %) and are not
+    held here."""
     prop, owc = dtmb
     path = load_case("dtmb4119").resolve("dtmb4119_openwater.csv")
     cols, _ = read_table(path, required=("J", "KT", "10KQ"))
-    js = [0.5, 0.7, 0.833, 0.9]
+    js = list(CURVE_KT_TOLERANCE)
     curve = ow.open_water(prop, js, conditions=owc.conditions, settings=owc.settings)
+    assert curve.kutta_converged.all() and curve.wake_converged.all()
     for j, kt, kq in zip(js, curve.thrust_coefficient, curve.torque_coefficient, strict=True):
-        k = int(np.argmin(np.abs(cols["J"] - j)))
-        assert abs(kt - cols["KT"][k]) < max(0.04 * cols["KT"][k], 0.005)
-        assert abs(10 * kq - cols["10KQ"][k]) < max(0.08 * cols["10KQ"][k], 0.005)
+        rows = np.flatnonzero(np.abs(cols["J"] - j) < 1e-9)
+        kt_error = min(abs(kt / cols["KT"][k] - 1) for k in rows)
+        kq_error = min(abs(10 * kq / cols["10KQ"][k] - 1) for k in rows)
+        assert kt_error < CURVE_KT_TOLERANCE[j], (j, kt)
+        assert kq_error < CURVE_10KQ_TOLERANCE[j], (j, kq)
 
 
 def test_aligned_wake_pitch_gradient_finite_at_bollard(dtmb, coarse_model):
