@@ -164,3 +164,19 @@ def test_shallow_shaft_warns_of_ventilation(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         load_powering_case(_case(tmp_path))              # 2.0 m: (h - R)/D = 0.87, no warning
+
+
+def test_wave_estimate_note_says_why_the_estimate_is_not_valid():
+    """The phrase resistance.csv writes beside the given curve (no commas: a CSV cell)."""
+    from diffprop.hull.wave import wave_estimate_note
+    from diffprop.io.hull_case import load_hull_case
+
+    assert wave_estimate_note(3.5, 2.0) == ("wave estimate not valid: crown 0.25 m below the "
+                                            "surface (< R = 1.75 m; needs axis depth >= 5.25 m)")
+    assert wave_estimate_note(3.5, 4.0).startswith("wave estimate not valid: crown 2.25 m below "
+                                                   "the surface (< 1 D = 3.5 m")
+    assert wave_estimate_note(3.5, 1.0).startswith("wave estimate not valid: crown 0.75 m above")
+    assert wave_estimate_note(3.5, 5.25) == ""
+    hc = load_hull_case("uv120")
+    assert hc.estimate_blocked == {"surface": wave_estimate_note(3.5, 2.0)}
+    assert all("," not in note for note in hc.estimate_blocked.values())

@@ -266,3 +266,15 @@ def test_bad_model_inputs():
         cruciform_wake(0.3, 0.0)
     with pytest.raises(CaseError, match="<= 0"):
         cruciform_wake(0.9, 0.15, deficit_depth=0.5)
+
+
+def test_wake_plots_write_pngs(tmp_path):
+    """The three figures are written (non-trivial PNGs), also for a field with swirl."""
+    from diffprop.plots.wake import FILES, plot_wake
+
+    paths = plot_wake(cruciform_wake(0.35, 0.15, radial_points=9, theta_points=72), tmp_path)
+    assert [p.name for p in paths] == list(FILES)
+    for p in paths:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 20_000
+    swirl = plot_wake(_harmonic_field(), tmp_path / "swirl")
+    assert all(p.stat().st_size > 20_000 for p in swirl)
