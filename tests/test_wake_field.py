@@ -130,7 +130,8 @@ def test_sample_nodes_periodicity_and_nan_outside():
     # between the last node (350 deg) and 360 = 0 the interpolant closes the circle linearly
     mid = float(sample(field, 0.2, math.radians(355.0))[0])
     assert mid == pytest.approx(0.5 * float(field.axial[0, -1] + field.axial[0, 0]), abs=1e-14)
-    assert np.isnan(float(sample(field, 1.05, 0.0)[0])) and np.isnan(float(sample(field, 0.1, 0)[0]))
+    assert np.isnan(float(sample(field, 1.05, 0.0)[0]))
+    assert np.isnan(float(sample(field, 0.1, 0.0)[0]))
 
 
 def test_sample_gradient_matches_finite_differences_at_random_points():
@@ -142,7 +143,7 @@ def test_sample_gradient_matches_finite_differences_at_random_points():
     f = jax.jit(lambda r, t: sample(field, r, t)[0])
     grad = jax.jit(jax.grad(f, argnums=(0, 1)))
     h = 1e-6
-    for r, t in zip(rng.uniform(0.16, 0.99, 20), rng.uniform(-1.0, 7.0, 20)):
+    for r, t in zip(rng.uniform(0.16, 0.99, 20), rng.uniform(-1.0, 7.0, 20), strict=True):
         gr, gt = grad(r, t)
         fr = (f(r + h, t) - f(r - h, t)) / (2 * h)
         ft = (f(r, t + h) - f(r, t - h)) / (2 * h)
@@ -209,7 +210,7 @@ def test_table_rows_in_any_order_and_a_closing_360_column(tmp_path):
     rows = [",".join(f"{cols[c][i]:.17g}" for c in cols) for i in order]
     closing = [f"{r:.17g},360,{v:.17g},{t:.17g},0" for r, v, t in
                zip(np.asarray(field.radius_ratio), np.asarray(field.axial[:, 0]),
-                   np.asarray(field.tangential[:, 0]))]
+                   np.asarray(field.tangential[:, 0]), strict=True)]
     (tmp_path / "w.csv").write_text("# a comment\n" + ",".join(cols) + "\n"
                                     + "\n".join(rows + closing) + "\n")
     back = read_wake_table(tmp_path / "w.csv", 0.2)
@@ -235,13 +236,15 @@ def _set(i, j, value):
 
 @pytest.mark.parametrize("text, match", [
     ("r_R,theta_deg,vx_VS,vt_VS\n0.2,0,0.7,0\n", "missing column 'vr_VS'"),
-    (_grid_text(_set(5, 0, 1.3)), r"column 'r_R' row 6 = 1.3 is out of range \(allowed: > 0, <= 1.2\)"),
+    (_grid_text(_set(5, 0, 1.3)),
+     r"column 'r_R' row 6 = 1.3 is out of range \(allowed: > 0, <= 1.2\)"),
     (_grid_text(_set(2, 1, 400)), r"column 'theta_deg' row 3 = 400 .*allowed: >= 0, <= 360"),
     (_grid_text(_set(4, 2, -0.1)), r"column 'vx_VS' row 5 = -0.1 .*allowed: > 0, <= 2"),
     (_grid_text(_set(7, 3, 1.5)), r"column 'vt_VS' row 8 = 1.5 .*\|vt_VS\| <= 1"),
     (_grid_text(_set(0, 4, "nan")), "row 1"),
     (_grid_text(lambda rows: rows + [rows[3]]), "row 13 repeats r_R = 0.2, theta_deg = 270"),
-    (_grid_text(lambda rows: rows[:-1]), "not a full regular grid: no row for r_R = 1, theta_deg = 270"),
+    (_grid_text(lambda rows: rows[:-1]),
+     "not a full regular grid: no row for r_R = 1, theta_deg = 270"),
     (_grid_text(angles=(10, 100, 190, 280)), "starts at 10"),
     (_grid_text(angles=(0, 90, 180, 270, 360), mutate=_set(4, 2, 0.9)),
      r"column 'vx_VS' row 5 at theta_deg = 360 differs"),

@@ -337,7 +337,7 @@ def wake_from_columns(columns: dict, hub_radius_ratio, file: str = "wake table")
         raise CaseError(f"{file}: column 'r_R' has {radii.size} distinct value "
                         "(allowed: >= 2 radii)")
     seen = np.full((radii.size, angles.size), -1)
-    for row, (i, j) in enumerate(zip(ri, ti)):
+    for row, (i, j) in enumerate(zip(ri, ti, strict=True)):
         if seen[i, j] >= 0:
             raise CaseError(f"{file}: row {row + 1} repeats r_R = {r[row]:g}, theta_deg = "
                             f"{t[row]:g} of row {seen[i, j] + 1} (allowed: each grid point once)")
