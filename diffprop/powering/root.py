@@ -57,7 +57,8 @@ class RootResult:
 
 
 def bracketed_root(func, x0: float, x1, *, rtol: float = ROOT_RTOL,
-                   max_evaluations: int = 40, lower: float = 0.0) -> RootResult:
+                   max_evaluations: int = 40, lower: float = 0.0,
+                   max_step: float = 0.2) -> RootResult:
     """Root of ``func`` (concrete) near ``x0``; ``x1`` is the second point of the first secant,
     a number or ``x1(x0, f0)`` (e.g. a Newton step with a guessed slope).
 
@@ -66,7 +67,9 @@ def bracketed_root(func, x0: float, x1, *, rtol: float = ROOT_RTOL,
     f has one sign, take a secant step 1.5 times as long (past the root), or double the step
     where the secant points the wrong way, keeping x > ``lower``; then TOMS 748 on the
     bracket (the endpoints are not re-evaluated: every evaluation is cached by x). Returns
-    as soon as some |f| < rtol / 10; converged = |f| < rtol at the returned point.
+    as soon as some |f| < rtol / 10; converged = |f| < rtol at the returned point. The
+    bracket search moves by at most ``max_step`` |x| per step (the solves are trusted near
+    the guess, not far from it).
     """
     from scipy.optimize import toms748
 
@@ -106,6 +109,7 @@ def bracketed_root(func, x0: float, x1, *, rtol: float = ROOT_RTOL,
         b = float(x1(a, cache[a][0]) if callable(x1) else x1)
         if not (math.isfinite(b) and b > lower) or b == a:
             b = a * (1.0 + 1e-3) if a != 0.0 else 1e-3
+        b = max(a - max_step * abs(a), min(a + max_step * abs(a), b))
         fb = g(b)
         while fa != 0.0 and fb != 0.0 and (fa > 0) == (fb > 0):
             if not (math.isfinite(fa) and math.isfinite(fb)):
@@ -116,6 +120,8 @@ def bracketed_root(func, x0: float, x1, *, rtol: float = ROOT_RTOL,
                 step = 2.0 * (b - a) if abs(fb) < abs(fa) else -2.0 * (b - a)
             else:
                 step *= 1.5
+            limit = max_step * abs(b)
+            step = max(-limit, min(limit, step))
             c = b + step
             if c <= lower:
                 c = 0.5 * (b + lower)
@@ -137,9 +143,9 @@ class SecantSettings:
     max_iterations: int = 25
 
 
-def _secant(residual, theta, x0, slope0, settings: SecantSettings):
-    """x with |F(theta, x)| < rtol by secant steps from x0 with a first slope guess slope0
-    (F is dimensionless). Returns (x, F(x), iterations)."""
+def _secant(residual, theta, data, x0, slope0, settings: SecantSettings):
+    """x with |F(theta, data, x)| < rtol by secant steps from x0 with a first slope guess
+    slope0 (F is dimensionless). Returns (x, F(x), iterations)."""
 
     def cond(state):
         _, f, _, k = state
@@ -148,56 +154,59 @@ def _secant(residual, theta, x0, slope0, settings: SecantSettings):
     def body(state):
         x, f, slope, k = state
         x_new = x - f / slope
-        f_new = residual(theta, x_new)
+        f_new = residual(theta, data, x_new)
         dx = x_new - x
         moved = (dx != 0.0) & (f_new != f)
         slope_new = jnp.where(moved, (f_new - f) / jnp.where(moved, dx, 1.0), slope)
         return x_new, f_new, slope_new, k + 1
 
-    f0 = residual(theta, x0)
+    f0 = residual(theta, data, x0)
     x, f, _, k = jax.lax.while_loop(cond, body, (x0, f0, slope0, jnp.asarray(0)))
     return x, f, k
 
 
-@partial(jax.custom_vjp, nondiff_argnums=(0, 4))
-def _implicit_root(residual, theta, x0, slope0, settings):
-    x, f, k = _secant(residual, theta, x0, slope0, settings)
+@partial(jax.custom_vjp, nondiff_argnums=(0, 5))
+def _implicit_root(residual, theta, data, x0, slope0, settings):
+    x, f, k = _secant(residual, theta, data, x0, slope0, settings)
     return x, f, k.astype(float)
 
 
-def _implicit_root_fwd(residual, theta, x0, slope0, settings):
-    out = _implicit_root(residual, theta, x0, slope0, settings)
-    return out, (theta, out[0], x0, slope0)
+def _implicit_root_fwd(residual, theta, data, x0, slope0, settings):
+    out = _implicit_root(residual, theta, data, x0, slope0, settings)
+    return out, (theta, data, out[0])
 
 
 def _implicit_root_bwd(residual, settings, saved, cotangents):
-    theta, x, x0, slope0 = saved
+    theta, data, x = saved
     x_bar = cotangents[0]
     # one reverse pass of F at the root: (dF/dtheta, dF/dx) for the cotangent 1
-    _, vjp = jax.vjp(residual, theta, x)
+    _, vjp = jax.vjp(lambda th, xx: residual(th, data, xx), theta, x)
     f_theta, f_x = vjp(jnp.ones_like(x))
     scale = -x_bar / f_x
     theta_bar = jax.tree_util.tree_map(lambda g: scale * g, f_theta)
-    return theta_bar, jnp.zeros_like(x0), jnp.zeros_like(slope0)
+    return theta_bar, None, None, None
 
 
 _implicit_root.defvjp(_implicit_root_fwd, _implicit_root_bwd)
 
 
-def implicit_root(residual, theta, x0, slope0, settings: SecantSettings = SecantSettings()):
-    """Root x*(theta) of ``residual(theta, x) = 0`` (traced; ``theta`` any pytree).
+def implicit_root(residual, theta, data, x0, slope0, settings: SecantSettings = SecantSettings()):
+    """Root x*(theta) of ``residual(theta, data, x) = 0`` (traced).
 
-    Secant iteration from ``x0`` with the first slope ``slope0`` (dF/dx at x0, a guess; the
-    concrete reference solve gives a good one) to |F| < ``settings.rtol``; ``residual`` must
-    be dimensionless (a relative residual). Returns ``(x*, F(x*), iterations)``; converged is
-    ``|F(x*)| < rtol``. Reverse-mode derivative by the implicit function theorem (module
-    docstring): dx*/dtheta = -F_theta / F_x at x*; ``x0`` and ``slope0`` get zero
-    cotangents (the root does not depend on the starting point). ``residual`` is a
-    non-differentiable argument: pass the same function object for one compiled program.
+    ``theta``: the pytree differentiated through (e.g. the design vector and the required
+    thrust); ``data``: a pytree the residual reads but that is not differentiated (e.g. the
+    behind-hull function with its pair lists; zero cotangent). Secant iteration from ``x0``
+    with the first slope ``slope0`` (dF/dx near x0, a guess; the concrete reference solve
+    gives a good one) to |F| < ``settings.rtol``; ``residual`` must be dimensionless (a
+    relative residual). Returns ``(x*, F(x*), iterations)``; converged is |F(x*)| < rtol.
+    Reverse-mode derivative by the implicit function theorem (module docstring):
+    dx*/dtheta = -F_theta / F_x at x*; ``x0`` and ``slope0`` get zero cotangents (the root does
+    not depend on the starting point). ``residual`` is a non-differentiable argument: pass the
+    same (module-level) function for one compiled program.
     """
     x0 = jnp.asarray(x0, float)
     slope0 = jnp.asarray(slope0, float)
-    return _implicit_root(residual, theta, x0, slope0, settings)
+    return _implicit_root(residual, theta, data, x0, slope0, settings)
 
 
 __all__ = ["ROOT_RTOL", "RootResult", "SecantSettings", "bracketed_root", "implicit_root"]

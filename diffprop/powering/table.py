@@ -192,6 +192,10 @@ def solve_row(model: ow.OpenWaterModel, inputs: RowInputs, water: ow.OpenWaterCo
         if ja != jb and (ktb - kta) / (jb - ja) < 0.0:
             slope = (ktb - kta) / (jb - ja)
     ow_cond = dataclasses.replace(water, shaft_speed_rps=n)
+    # open water at the same n and a nearby J: start from the behind sheet unless the previous
+    # row's open-water sheet is given
+    if pitch["open"] is None:
+        pitch["open"] = behind.wake_pitch_m
 
     def identity_residual(j):
         say(f"thrust identity: J = {j:.5f}")
