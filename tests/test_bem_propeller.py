@@ -66,7 +66,7 @@ def test_pressure_kutta_removes_the_trailing_edge_jump(dtmb, coarse_model):
     the Newton pressure-Kutta iteration removes it: to 1e-10 of the local dynamic pressure
     without the radial dissipation (``dissipation=0``), and to within that dissipation with
     it (measured 7.3e-3 on this 8-strip mesh, where the dissipation is largest relative to
-    the solution; at most 2.3e-3 on the default mesh, docs/bem.md "Radial convergence"), against
+    the solution; at most 2.3e-3 on the default mesh, docs/theory.md "Kutta conditions"), against
     0.14 left by the linear form here."""
     _, owc = dtmb
     lin = ow.solve_point(coarse_model, 0.833, owc.conditions,
@@ -88,8 +88,8 @@ def test_kutta_dissipation_removes_the_odd_even_mode(dtmb):
     about 10 (the physical peak is 0.06); with it the iteration converges to a smooth
     circulation whose peak is within 25 % of the linear Kutta's (measured +19 %: with 6
     chordwise panels the two forms differ more than the +4 % of the default mesh). The
-    same mode stalls the default 20 chordwise panels at 80 and 96 strips (docs/bem.md
-    "Radial convergence"); this mesh shows it at CI cost. The odd-even content is
+    same mode stalls the default 20 chordwise panels at 80 and 96 strips (docs/validation.md
+    "DTMB 4119 mesh convergence"); this mesh shows it at CI cost. The odd-even content is
     max |G_(j-1) - 2 G_j + G_(j+1)| / 4 over max |G| inside r/R = 0.95: 0.97 without the
     dissipation, 0.024 with it; bound 0.05."""
     prop, owc = dtmb
