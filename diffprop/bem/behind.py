@@ -13,12 +13,14 @@ local inflow:
 
 * body boundary condition: d phi / d n = -V_in . n with V_in = v_x(r) e_x - v_t(r) e_theta
   - Omega x x at each panel centroid (``kinematics.radial_inflow_velocity``);
-* pressure: the quasi-steady BEM treatment of a wake that varies with radius only,
-  p - p_inf = rho/2 (|V_in|^2 - |V|^2) with the LOCAL V_in (Kerwin & Lee 1978, SNAME Trans.
-  86, eq. for the "effective inflow" pressure; Hsin 1990, MIT PhD thesis, sec. 2.2: the inflow
-  is treated as locally irrotational, Bernoulli holding along each stream tube of the
-  undisturbed wake, so the total head differs only between radii and drops out of the
-  perturbation pressure at a panel);
+* pressure: the standard quasi-steady BEM treatment of an effective wake that varies with
+  radius, p - p_inf = rho/2 (|V_in|^2 - |V|^2) with the LOCAL V_in at each panel (Hsin 1990,
+  MIT PhD thesis, ch. 2: the perturbation potential in the effective inflow, Bernoulli's
+  equation in the blade-fixed frame; Kerwin & Lee 1978, SNAME Trans. 86, for the effective
+  wake as the inflow). The inflow is rotational only in that it varies with r: Bernoulli is
+  applied along each stream tube of the undisturbed inflow, whose total head differs between
+  radii but drops out of p - p_inf at a panel, where p_inf is the undisturbed static pressure
+  at that radius (hydrostatics is added by the cavitation number, ``cavitation.sigma_local``);
 * section speed for friction and Reynolds number: V_R(r)^2 = v_x(r)^2 + V_T(r)^2,
   V_T = omega r - rotation v_t(r) (``openwater.section_speed``);
 * wake pitch: the undisturbed sheet's 2 pi r v_x / V_T and the aligned sheet's lifting-line
