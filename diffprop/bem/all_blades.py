@@ -277,24 +277,30 @@ def solve_circulant_transpose(system: CirculantSystem, body_rhs, kutta_rhs):
     return _from_modes(u, system.blades), _from_modes(v, system.blades)
 
 
-def solve_all_blades(system: CirculantSystem, body_rhs, kutta_rhs=None):
-    """(phi, Delta phi) = L^-1 (r, g), differentiated implicitly (``jax.lax.custom_linear_solve``:
-    the tangent is one more circulant solve, reverse mode one transposed solve; derivatives
-    w.r.t. the geometry enter through the blocks of :func:`circulant_matvec`)."""
-    if kutta_rhs is None:
-        mc = len(system.face)
-        kutta_rhs = jnp.zeros((body_rhs.shape[0], mc) + body_rhs.shape[2:])
+def solve_all_blades(system: CirculantSystem, body_rhs):
+    """(phi, Delta phi) of module eq. (1) with the Morino Kutta condition (homogeneous), body
+    right-hand side r (Z, N, ...). With Delta phi = K phi substituted, phi solves the square
+    block-circulant system (A - W K) phi = r, whose modes are inverted by Woodbury's identity
+    with the factors (:func:`solve_circulant`), and the jumps are K phi. Differentiated
+    implicitly (``jax.lax.custom_linear_solve``: the tangent is one more circulant solve,
+    reverse mode one transposed solve; derivatives w.r.t. the geometry enter through the
+    blocks of the matrix-vector product)."""
+    blocks = system.blocks
+    face, back = system.face, system.back
+    zeros = lambda x: jnp.zeros((x.shape[0], len(face)) + x.shape[2:], x.dtype)
 
-    def matvec(x):
-        return circulant_matvec(system, *x)
+    def matvec(phi):
+        return (circulant_apply(blocks.dipole, phi)
+                - circulant_apply(blocks.wake, _kutta_select(phi, face, back)))
 
     def solve(_, b):
-        return solve_circulant(system, *b)
+        return solve_circulant(system, b)[0]
 
     def transpose_solve(_, b):
-        return solve_circulant_transpose(system, *b)
+        return solve_circulant_transpose(system, b, zeros(b))[0]
 
-    return jax.lax.custom_linear_solve(matvec, (body_rhs, kutta_rhs), solve, transpose_solve)
+    phi = jax.lax.custom_linear_solve(matvec, body_rhs, solve, transpose_solve)
+    return phi, _kutta_select(phi, face, back)
 
 
 def solve_with_correction(system: CirculantSystem, correction, body_rhs, kutta_rhs=None, *,
@@ -577,8 +583,9 @@ def quasi_steady_revolution(abm: AllBladeModel, wake_sampler, shaft_speed_rps: f
 
     ``wake_sampler(r_R, theta_rad) -> (vx, vt, vr)``: the effective wake / V_S in the wake-
     table convention (``functools.partial(diffprop.hull.wake_field.sample, field)``), called
-    once with broadcast arrays of every panel and strip of every blade at every angle. Hub
-    panels are sampled at max(r, r_hub), so a field that starts at the hub covers them.
+    once with broadcast arrays of every panel and strip of every blade at every angle. Panels
+    are sampled at r/R clipped to [r_hub/R, 1] (hub panels at the hub radius), so a field
+    given on hub..tip covers them.
     ``conditions``: density, viscosity, friction line (``shaft_speed_rps`` is replaced by the
     argument). ``mean_axial_speed_m_s``: V_A,mean for J (default: the sampler's volumetric
     mean of vx over hub..tip times V_S, :func:`volumetric_mean_axial`). ``kutta``: "linear"
@@ -600,11 +607,12 @@ def quasi_steady_revolution(abm: AllBladeModel, wake_sampler, shaft_speed_rps: f
     theta0 = blade_angles(int(angles), rotation)
 
     cen = model.panels.centroids
-    r_panel = jnp.sqrt(cen[:, 1] ** 2 + cen[:, 2] ** 2)
-    r_panel = jnp.maximum(r_panel, prop.hub_radius_ratio * radius)
+    # the field is given on the disc hub..tip: hub panels (nose, caps, sector) are sampled at
+    # the hub radius, and blade centroids a rounding error outside the tip at the tip
+    r_panel = jnp.sqrt(cen[:, 1] ** 2 + cen[:, 2] ** 2) / radius
+    r_panel = jnp.clip(r_panel, prop.hub_radius_ratio, 1.0)
     th_panel = wake_angles(jnp.arctan2(cen[:, 2], cen[:, 1]), theta0, z)   # (A, Z, N)
-    v_panels = jnp.stack(wake_sampler(jnp.broadcast_to(r_panel / radius, th_panel.shape),
-                                      th_panel))
+    v_panels = jnp.stack(wake_sampler(jnp.broadcast_to(r_panel, th_panel.shape), th_panel))
     th_strip = wake_angles(abm.strip_theta_rad, theta0, z)                  # (A, Z, MC)
     v_strips = jnp.stack(wake_sampler(
         jnp.broadcast_to(model.strips.radius_m / radius, th_strip.shape), th_strip)[:2])
