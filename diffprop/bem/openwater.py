@@ -18,7 +18,10 @@ Wake pitch (docs/theory.md):
   circulation Gamma(r) (lifting-line relations, Kerwin & Lee 1978; Breslin & Andersen 1994
   ch. 8): u_t = Z Gamma / (4 pi r), u_a (V_A + u_a) = u_t (omega r - u_t) (induced velocity
   normal to the resultant inflow), P_w = 2 pi r (V_A + u_a) / (omega r - u_t); iterated to a
-  fixed point with its own convergence flag.
+  fixed point with its own convergence flag;
+* ``"geometric"``: P_w = P(r), the blade's own geometric pitch at every radius and every J,
+  near and ultimate wake alike (a rigid helix, no alignment and no floor): the wake of
+  PROPAN's code-to-code runs (shared/reference/data/hsp5_propan_codetocode.csv; issue 30).
 """
 
 from __future__ import annotations
@@ -83,7 +86,7 @@ class OpenWaterConditions:
 @dataclasses.dataclass(frozen=True)
 class SolverSettings:
     kutta: str = "pressure"                 # "pressure", "linear" or "pressure-te"
-    wake_pitch: str = "aligned"             # "aligned" or "undisturbed"
+    wake_pitch: str = "aligned"             # "aligned", "undisturbed" or "geometric"
     wake_pitch_floor: float = 0.5           # fraction of the blade pitch
     kutta_tolerance: float = 1e-12
     kutta_max_iterations: int = 30
@@ -246,6 +249,29 @@ def undisturbed_wake_pitch(model: OpenWaterModel, advance_ratio, floor: float, i
             r, vt, shaft_speed_rps, model.mesh.rotation)
     p = smooth_max(hydro, floor * model.blade_pitch_nodes_m, 0.02 * d)
     return jnp.stack([p, p])
+
+
+#: the wake-pitch models of ``SolverSettings.wake_pitch`` (module docstring)
+WAKE_PITCH_MODELS = ("aligned", "undisturbed", "geometric")
+
+
+def geometric_wake_pitch(model: OpenWaterModel):
+    """P_w = P(r), the blade's geometric pitch at the trailing-edge node radii, as a (near,
+    ultimate) pair (2, MC+1) of equal rows: a rigid helix of the blade's pitch at every J
+    (each strip keeps its own pitch downstream; no floor is needed, P(r) > 0)."""
+    p = model.blade_pitch_nodes_m
+    return jnp.stack([p, p])
+
+
+def fixed_wake_pitch(model: OpenWaterModel, advance_ratio, settings, inflow=None,
+                     shaft_speed_rps=None):
+    """The (near, ultimate) pitch (2, MC+1) of a sheet that is not aligned: the blade's
+    geometric pitch (``settings.wake_pitch == "geometric"``) or the undisturbed inflow's
+    with its floor (:func:`undisturbed_wake_pitch`, also the start of the alignment)."""
+    if settings.wake_pitch == "geometric":
+        return geometric_wake_pitch(model)
+    return undisturbed_wake_pitch(model, advance_ratio, settings.wake_pitch_floor,
+                                  inflow=inflow, shaft_speed_rps=shaft_speed_rps)
 
 
 def aligned_wake_pitch(model: OpenWaterModel, flow: solver.FlowSolution, advance_ratio,
@@ -448,7 +474,7 @@ def solve_point(model: OpenWaterModel, advance_ratio: float,
     settings = settings or SolverSettings()
     j = jnp.asarray(float(advance_ratio))
     pitch = (initial_wake_pitch if initial_wake_pitch is not None
-             else undisturbed_wake_pitch(model, j, settings.wake_pitch_floor))
+             else fixed_wake_pitch(model, j, settings))
     kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
               max_iterations=settings.kutta_max_iterations, friction=settings.friction)
     converged, it = True, 0

@@ -290,8 +290,8 @@ def open_water_function(space: DesignSpace, advance_ratio: float, *, mesh_option
     else:
         # the undisturbed sheet needs no solve: its pitch is the inflow's (what solve_point
         # would use), and skipping the solve skips compiling it (most of a coarse setup)
-        wake_pitch_ref = ow.undisturbed_wake_pitch(
-            model_ref, jnp.asarray(float(advance_ratio)), settings.wake_pitch_floor)
+        wake_pitch_ref = ow.fixed_wake_pitch(
+            model_ref, jnp.asarray(float(advance_ratio)), settings)
         wake_nodes_ref = ow._wake_nodes_jit(model_ref, wake_pitch_ref)
     near_body, near_wake = fixed_pair_lists(model_ref, wake_nodes_ref)
     if pair_list_lengths is not None:
@@ -339,9 +339,9 @@ def _solve_body(prop, near_body, near_wake, pitch_ref, j, conditions, settings, 
                                                             settings, pitch_ref)
         wake_nodes = ow.wake_nodes_for(model, pitch)
     else:
-        pitch = ow.undisturbed_wake_pitch(model, j, settings.wake_pitch_floor,
-                                          inflow=ow.radial_inflow_of(conditions),
-                                          shaft_speed_rps=conditions.shaft_speed_rps)
+        pitch = ow.fixed_wake_pitch(model, j, settings,
+                                    inflow=ow.radial_inflow_of(conditions),
+                                    shaft_speed_rps=conditions.shaft_speed_rps)
         wake_nodes = ow.wake_nodes_for(model, pitch)     # one sheet for W and the body
         w = ow.wake_matrix(model, wake_nodes, near_wake)
         wake_ok = jnp.asarray(True)

@@ -18,7 +18,8 @@
                                     # (and required by) friction_line = "constant"
 
 ``[bem]`` (all optional): ``kutta = "pressure" | "linear"``, ``wake_pitch = "aligned" |
-"undisturbed"``, ``wake_pitch_floor`` (fraction of the blade pitch, 0.05 .. 1).
+"undisturbed" | "geometric"`` (the blade's pitch P(r) at every J: a rigid wake),
+``wake_pitch_floor`` (fraction of the blade pitch, 0.05 .. 1).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from dataclasses import dataclass
 
 from diffprop.bem.cavitation import CavitationConditions
 from diffprop.bem.forces import FRICTION_LINES
-from diffprop.bem.openwater import OpenWaterConditions, SolverSettings
+from diffprop.bem.openwater import WAKE_PITCH_MODELS, OpenWaterConditions, SolverSettings
 from diffprop.bem.solver import KUTTA_CONDITIONS
 from diffprop.errors import CaseError
 from diffprop.fluid.water import water_properties
@@ -99,7 +100,7 @@ def load_openwater_case(case: Case) -> OpenWaterCase:
         b = case.section("bem")
         settings = SolverSettings(
             kutta=b.choice("kutta", KUTTA_CONDITIONS, default="pressure"),
-            wake_pitch=b.choice("wake_pitch", ("aligned", "undisturbed"), default="aligned"),
+            wake_pitch=b.choice("wake_pitch", WAKE_PITCH_MODELS, default="aligned"),
             wake_pitch_floor=b.number("wake_pitch_floor", default=0.5, ge=0.05, le=1.0),
         )
         b.finish()
