@@ -157,5 +157,7 @@ def test_verify_mesh_meets_the_one_percent_criterion():
         for p in (p_coarse, p_fine):
             assert bool(p.flow.kutta_converged) and bool(p.wake_converged), j
         for name in ("thrust_coefficient", "torque_coefficient"):
-            ratio = float(getattr(p_coarse.forces, name)) / float(getattr(p_fine.forces, name))
-            assert abs(ratio - 1.0) < 0.01, (j, name, ratio)
+            a, b = float(getattr(p_coarse.forces, name)), float(getattr(p_fine.forces, name))
+            print(f"J = {j}: {name} {nc}x{mc} {a:.6f}, {2 * nc}x{2 * mc} {b:.6f}, "
+                  f"change {100 * (a / b - 1):+.3f} % ({owc.conditions.friction_line})")
+            assert abs(a / b - 1.0) < 0.01, (j, name, a, b)
