@@ -85,11 +85,13 @@ def run(args) -> int:
         prepare_output_dir(args.out, COMMAND, FILES, force=False)   # refuse early, cheaply
     mesh = M.build_mesh_compiled(propeller, opts)
     M.check_mesh(mesh, case.file)                       # every error before anything is written
+    from diffprop.io import export
+
+    triangles = export.body_triangles(mesh)             # the STL's welded closed surface
     stats = M.mesh_stats(mesh)
     derived = _derived_lines(propeller)
     out = prepare_output_dir(args.out, COMMAND, FILES, force=args.force)
 
-    from diffprop.io import export
     from diffprop.plots import geometry as plots
 
     name = propeller.name
@@ -101,7 +103,7 @@ def run(args) -> int:
         import matplotlib.pyplot as plt
 
         plt.close(fig)
-    export.write_stl(out / "propeller.stl", mesh)
+    export.write_stl(out / "propeller.stl", mesh, triangles=triangles)
     export.write_vtu(out / "panels.vtu", mesh)
     export.write_offsets_csv(out / "offsets.csv", mesh)
     hand = "right" if propeller.rotation == 1 else "left"
