@@ -24,6 +24,11 @@ What is differentiated, and how:
   ``jax.lax.custom_root``;
 * the cavitation indicator: the KS soft minimum of Cp per section (a plain min is not
   differentiable).
+
+Behind the hull (issue 28): ``behind_function(space, inflow, n, ...)`` is the same evaluation
+in a radial inflow (``bem.behind``), a function of the design vector AND the shaft speed,
+``f(x, shaft_speed_rps=n)``, for the powering root find on thrust (dT/dn, dT/dx) and the
+cavitation margins against the local cavitation number.
 """
 
 from __future__ import annotations
