@@ -303,6 +303,84 @@ def solve_all_blades(system: CirculantSystem, body_rhs):
     return phi, _kutta_select(phi, face, back)
 
 
+def solve_body(system: CirculantSystem, rhs):
+    """A^-1 r for the block-circulant body matrix alone (no Kutta), r (Z, N, ...), by the
+    Fourier modes; differentiated implicitly like :func:`solve_all_blades` (the transposed
+    modes are A_hat_m^H)."""
+    z = system.blades
+
+    def matvec(x):
+        return circulant_apply(system.blocks.dipole, x)
+
+    def solve(_, b):
+        return _from_modes(_mode_solve(system.factors, _to_modes(b)), z)
+
+    def transpose_solve(_, b):
+        return _from_modes(_mode_solve(system.factors, _to_modes(b), hermitian=True), z)
+
+    return jax.lax.custom_linear_solve(matvec, rhs, solve, transpose_solve)
+
+
+def wake_influence_blocks(system: CirculantSystem):
+    """The blocks M_k (Z, N, MC) of A^-1 W (block-circulant like A and W): the potential on the
+    key body per unit jump on copy k's wake strips. From one solve with the MC columns of
+    blade 0's wake, (W e_0)^(b) = W_(-b), whose solution is M_(-b); differentiated
+    implicitly (:func:`solve_body`)."""
+    z = system.blades
+    minus = (-np.arange(z)) % z
+    x = solve_body(system, system.blocks.wake[minus])
+    return x[minus]
+
+
+def _blade_kutta_residual(body: solver.BemBody, kutta: str, dissipation: float):
+    """The pressure-Kutta residual of one blade, ``residual(jump, p, scale, jump_linear)``:
+    ``solver.solve_flow``'s equations (equal pressure at the trailing-edge panels, or at the
+    edge itself for "pressure-te"; the fourth-difference dissipation; the elliptic tip
+    closure of ``body.tip_closure`` strips), repeated here for a blade of the all-blade
+    system (p (N,) its pressures, scale (MC,) its 0.5 rho |V_in|^2 at the back TE panels)."""
+    nc2, mc = body.patch_shapes[0]
+    face, back = (np.asarray(v) for v in trailing_edge_indices(body))
+    k_tip = int(body.tip_closure)
+    if k_tip and not 0 < k_tip < mc:
+        raise ValueError(f"tip_closure = {k_tip} strips must be in [1, {mc - 1}]")
+    if k_tip:
+        te = body.patches[0][0]
+        seg = jnp.sqrt(jnp.sum((te[1:] - te[:-1]) ** 2, axis=-1))
+        s_nodes = jnp.concatenate([jnp.zeros(1), jnp.cumsum(seg)])
+        s_mid = 0.5 * (s_nodes[1:] + s_nodes[:-1])
+        anchor = mc - k_tip - 1
+        ratio = jnp.sqrt((s_nodes[-1] - s_mid[anchor + 1:]) / (s_nodes[-1] - s_mid[anchor]))
+    if kutta == "pressure-te":
+        w_face, w_back = solver.trailing_edge_extrapolation(body)
+
+        def te_pressures(p):
+            return (p[face] + w_face * (p[face] - p[face + mc]),
+                    p[back] + w_back * (p[back] - p[back - mc]))
+    else:
+        def te_pressures(p):
+            return p[face], p[back]
+    n_pressure = anchor + 1 if k_tip else mc
+    weight = (dissipation * (n_pressure / solver.KUTTA_DISSIPATION_STRIPS) ** 2
+              if n_pressure >= 3 else 0.0)
+
+    def pressure_jump(p, scale):
+        p_face, p_back = te_pressures(p)
+        return (p_back - p_face)[:n_pressure] / scale[:n_pressure]
+
+    def residual(jump, p, scale, jump_linear):
+        out = pressure_jump(p, scale)
+        if weight:
+            reference = jnp.max(jnp.abs(jump_linear)) + 1e-30
+            out = out + solver.kutta_dissipation((jump - jump_linear)[:n_pressure], reference,
+                                                 weight)
+        if not k_tip:
+            return out
+        closure = (jump[anchor + 1:] - ratio * jump[anchor]) / (jnp.max(jnp.abs(jump)) + 1e-30)
+        return jnp.concatenate([out, closure])
+
+    return residual, pressure_jump
+
+
 def solve_with_correction(system: CirculantSystem, correction, body_rhs, kutta_rhs=None, *,
                           tolerance: float = 1e-10, restart: int = 30, max_iterations: int = 10):
     """(L + E)^-1 (r, g) for a non-circulant matrix-free addition E to the body equation.
@@ -459,7 +537,11 @@ class QuasiSteadyRevolution:
     section_tangential_m_s: jnp.ndarray  # (A, Z, MC) V_T there
     wake_jump: jnp.ndarray               # (A, Z, MC) Delta phi per blade
     kutta_converged: jnp.ndarray         # (A,) bool
-    kutta_residual: jnp.ndarray          # (A,) max |p_back - p_face| / q_local over the blades
+    kutta_residual: jnp.ndarray          # (A,) max TE pressure jump over the blades (linear:
+    #                                      on q_local; pressure forms: on 0.5 rho |V_in,TE|^2,
+    #                                      over the strips that carry it, as solve_flow)
+    kutta_iterations: jnp.ndarray        # (A,) Newton iterations (0: linear)
+    kutta: str = static_field(default="linear")
     label: str = static_field(default=QUASI_STEADY)
 
     @property
@@ -483,9 +565,46 @@ def harmonics(values, axis=0):
     return amp, phase
 
 
+def _pressure_kutta_revolution(abm: AllBladeModel, rhs, jump_linear, inflow, density, *,
+                               kutta, tolerance, max_iterations, dissipation, batch):
+    """The pressure Kutta condition on every blade at every angle: Newton's method with the
+    exact Jacobian (``solver._pressure_kutta``: jax.jacfwd, damped steps, custom_root for the
+    implicit derivative) on the Z MC jumps of each angle, from the Morino jumps. The
+    potential is affine in the jumps, phi = A^-1 r + M Delta phi (:func:`solve_body`,
+    :func:`wake_influence_blocks`). rhs (Z, N, A); jump_linear, inflow (A, Z, ...).
+    Returns phi, jumps (A, Z, ...), Newton iterations and final residual (A,)."""
+    body, system, panels = abm.body, abm.system, abm.model.panels
+    z, mc = system.blades, len(system.face)
+    back = np.asarray(system.back)
+    phi_b = jnp.moveaxis(solve_body(system, rhs), -1, 0)                   # (A, Z, N)
+    m_blocks = wake_influence_blocks(system)                               # (Z, N, MC)
+    blade_residual, _ = _blade_kutta_residual(body, kutta, dissipation)
+    flow = jax.vmap(lambda f, v: solver._surface_flow(body, panels, f, v, density)[1])
+
+    def one_angle(args):
+        phi_b_a, inflow_a, linear_a = args
+        scale = 0.5 * density * jnp.sum(inflow_a[:, back] ** 2, -1)         # (Z, MC)
+
+        def residual(flat_jump):
+            j = flat_jump.reshape(z, mc)
+            p = flow(phi_b_a + circulant_apply(m_blocks, j), inflow_a)
+            return jax.vmap(blade_residual)(j, p, scale, linear_a).reshape(-1)
+
+        j, (iters, res) = solver._pressure_kutta(residual, linear_a.reshape(-1), tolerance,
+                                                 max_iterations)
+        return j.reshape(z, mc), iters, res
+
+    jump, iters, res = jax.lax.map(one_angle, (phi_b, inflow, jump_linear),
+                                   batch_size=batch)
+    phi = phi_b + jnp.moveaxis(circulant_apply(m_blocks, jnp.moveaxis(jump, 0, -1)), -1, 0)
+    return phi, jump, iters, res
+
+
 def _revolution_core(abm: AllBladeModel, v_panels, v_strips, blade_angle, strip_theta_w,
                      advance_ratio, ship_speed_m_s, conditions: ow.OpenWaterConditions, *,
-                     friction: bool):
+                     friction: bool, kutta: str = "linear", tolerance: float = 1e-12,
+                     max_iterations: int = 30, dissipation: float = solver.KUTTA_DISSIPATION,
+                     batch: int | None = None):
     """The flows and forces for the inflow samples v_panels (3, A, Z, N) and v_strips
     (2, A, Z, MC) (vx, vt, vr / V_S; vx, vt at the strips' mid-chord points)."""
     model, body, system = abm.model, abm.body, abm.system
@@ -498,9 +617,14 @@ def _revolution_core(abm: AllBladeModel, v_panels, v_strips, blade_angle, strip_
     rhs = -circulant_apply(system.blocks.source, sigma_cols)
     phi, jump = solve_all_blades(system, rhs)
     phi, jump = jnp.moveaxis(phi, -1, 0), jnp.moveaxis(jump, -1, 0)        # (A, Z, ...)
-
     a_count = phi.shape[0]
     flat = lambda x: x.reshape((a_count * z,) + x.shape[2:])
+    iterations = jnp.zeros(a_count)
+    newton_residual = jnp.zeros(a_count)
+    if kutta != "linear":
+        phi, jump, iterations, newton_residual = _pressure_kutta_revolution(
+            abm, rhs, jump, inflow, rho, kutta=kutta, tolerance=tolerance,
+            max_iterations=max_iterations, dissipation=dissipation, batch=batch)
     vel, p = jax.vmap(lambda f, v: solver._surface_flow(body, panels, f, v, rho))(
         flat(phi), flat(inflow))
 
@@ -548,9 +672,17 @@ def _revolution_core(abm: AllBladeModel, v_panels, v_strips, blade_angle, strip_
     # -Cp_min per strip on the local dynamic pressure, and the Kutta residual
     p_grid = p[:, :n_blade].reshape(a_count, z, nc2, mc)
     cp_min = -jnp.min(p_grid, axis=2) / q_local
-    face, back = np.asarray(system.face), np.asarray(system.back)
-    te_jump = (p[:, back] - p[:, face]).reshape(a_count, z, mc) / q_local
-    residual = jnp.max(jnp.abs(te_jump), axis=(1, 2))
+    if kutta == "linear":
+        face, back = np.asarray(system.face), np.asarray(system.back)
+        te_jump = (p[:, back] - p[:, face]).reshape(a_count, z, mc) / q_local
+        residual = jnp.max(jnp.abs(te_jump), axis=(1, 2))
+        converged = jnp.ones(a_count, bool)
+    else:   # what is left of the pressure jump itself, on the strips that carry it
+        _, pressure_jump = _blade_kutta_residual(body, kutta, dissipation)
+        scale = 0.5 * rho * jnp.sum(flat(inflow)[:, np.asarray(system.back)] ** 2, -1)
+        te_jump = jax.vmap(pressure_jump)(p, scale).reshape(a_count, -1)
+        residual = jnp.max(jnp.abs(te_jump), axis=1)
+        converged = newton_residual <= 10.0 * tolerance
 
     t_amp, t_phase = harmonics(kt_tot)
     q_amp, _ = harmonics(kq_tot)
@@ -568,17 +700,22 @@ def _revolution_core(abm: AllBladeModel, v_panels, v_strips, blade_angle, strip_
         cp_min=cp_min, dynamic_pressure_Pa=q_local, strip_radius_m=r_s,
         strip_wake_theta_rad=strip_theta_w, section_axial_m_s=vx_s,
         section_tangential_m_s=vt_s, wake_jump=jump,
-        kutta_converged=jnp.ones(a_count, bool), kutta_residual=residual)
+        kutta_converged=converged, kutta_residual=residual, kutta_iterations=iterations,
+        kutta=kutta)
 
 
-_revolution_core_jit = jax.jit(_revolution_core, static_argnames=("friction",))
+_revolution_core_jit = jax.jit(_revolution_core, static_argnames=(
+    "friction", "kutta", "tolerance", "max_iterations", "dissipation", "batch"))
 
 
 def quasi_steady_revolution(abm: AllBladeModel, wake_sampler, shaft_speed_rps: float,
                             ship_speed_m_s: float, angles: int = 72, *,
                             conditions: ow.OpenWaterConditions | None = None,
                             mean_axial_speed_m_s=None, kutta: str = "linear",
-                            friction: bool = True) -> QuasiSteadyRevolution:
+                            friction: bool = True, kutta_tolerance: float = 1e-12,
+                            kutta_max_iterations: int = 30,
+                            dissipation: float = solver.KUTTA_DISSIPATION,
+                            batch: int | None = 8) -> QuasiSteadyRevolution:
     """One revolution at ``angles`` equal blade angles, quasi-steady (module docstring).
 
     ``wake_sampler(r_R, theta_rad) -> (vx, vt, vr)``: the effective wake / V_S in the wake-
@@ -589,13 +726,15 @@ def quasi_steady_revolution(abm: AllBladeModel, wake_sampler, shaft_speed_rps: f
     ``conditions``: density, viscosity, friction line (``shaft_speed_rps`` is replaced by the
     argument). ``mean_axial_speed_m_s``: V_A,mean for J (default: the sampler's volumetric
     mean of vx over hub..tip times V_S, :func:`volumetric_mean_axial`). ``kutta``: "linear"
-    (Morino; the only form built so far).
+    (Morino, one linear solve for all angles), "pressure" or "pressure-te" (``solver.solve_flow``'s
+    forms on every blade: Newton on the Z MC jumps of each angle, ``kutta_tolerance``,
+    ``kutta_max_iterations``, ``dissipation``; ``batch`` angles at a time, ``jax.lax.map``);
+    ``result.kutta_converged`` per angle is the flag.
     Traceable in the sampler's leaves, the speeds and the model (the all-blade solve is
     differentiated implicitly).
     """
-    if kutta != "linear":
-        raise ValueError(f"all-blade kutta must be 'linear' (the pressure forms are not built "
-                         f"for the all-blade solve), got {kutta!r}")
+    if kutta not in solver.KUTTA_CONDITIONS:
+        raise ValueError(f"kutta must be one of {solver.KUTTA_CONDITIONS}, got {kutta!r}")
     if int(angles) < 2:
         raise ValueError(f"angles = {angles} blade angles per revolution; allowed: >= 2")
     model = abm.model
@@ -622,7 +761,11 @@ def quasi_steady_revolution(abm: AllBladeModel, wake_sampler, shaft_speed_rps: f
     j = mean_axial_speed_m_s / (shaft_speed_rps * prop.diameter_m)
     return _revolution_core_jit(abm, v_panels, v_strips, theta0, th_strip, j,
                                 jnp.asarray(ship_speed_m_s, float), conditions,
-                                friction=bool(friction))
+                                friction=bool(friction), kutta=kutta,
+                                tolerance=float(kutta_tolerance),
+                                max_iterations=int(kutta_max_iterations),
+                                dissipation=float(dissipation),
+                                batch=None if batch is None else int(batch))
 
 
 def uniform_sampler(axial_ratio: float):
