@@ -254,3 +254,71 @@ def test_blade_number_in_the_cruciform_wake(dtmb):
     assert harm[4] > 1e-2
     assert harm[5] < 1e-6
     assert harm[4] > 100 * harm[5]
+
+
+def test_pressure_kutta_uniform_wake_reproduces_open_water(setup):
+    """The all-blade pressure Kutta (Newton per angle on the Z MC jumps, exact Jacobian) in a
+    uniform wake equals key-blade open water with the pressure Kutta on the same sheet: the
+    same equations, the same start (the Morino jumps) and the same damped Newton steps, so
+    the jumps agree to rounding (1e-9 of the peak) and the iteration counts are equal."""
+    model, _, abm, conditions = setup
+    settings = dataclasses.replace(LINEAR, kutta="pressure")
+    point = ow.solve_point(model, J, conditions, settings)
+    res = ab.quasi_steady_revolution(abm, ab.uniform_sampler(_axial_ratio(model, conditions)),
+                                     conditions.shaft_speed_rps, SHIP_SPEED, angles=3,
+                                     conditions=conditions, kutta="pressure")
+    assert bool(point.flow.kutta_converged) and bool(np.all(res.kutta_converged))
+    np.testing.assert_array_equal(res.kutta_iterations, float(point.flow.kutta_iterations))
+    peak = float(jnp.max(jnp.abs(point.flow.wake_jump)))
+    np.testing.assert_allclose(res.wake_jump, np.broadcast_to(point.flow.wake_jump,
+                                                              res.wake_jump.shape),
+                               rtol=0, atol=1e-9 * peak)
+    np.testing.assert_allclose(res.total_thrust_coefficient,
+                               float(point.forces.thrust_coefficient), rtol=1e-9)
+    np.testing.assert_allclose(res.total_torque_coefficient,
+                               float(point.forces.torque_coefficient), rtol=1e-9)
+    np.testing.assert_allclose(res.kutta_residual, float(point.flow.kutta_residual), rtol=1e-6)
+    # the pressure form moved the jumps away from the Morino ones it started from
+    linear = ab.quasi_steady_revolution(abm, ab.uniform_sampler(_axial_ratio(model, conditions)),
+                                        conditions.shaft_speed_rps, SHIP_SPEED, angles=3,
+                                        conditions=conditions)
+    assert float(jnp.max(jnp.abs(linear.wake_jump - res.wake_jump))) > 1e-3 * peak
+
+
+def test_axisymmetric_swirling_wake_matches_the_mean_wake_solve(setup):
+    """An axisymmetric wake with radial variation and swirl through the all-blade path equals
+    the key-blade solve in that radial inflow (``bem.behind.solve_in_wake``, linear Kutta,
+    its own sheet): the two paths map the wake-table tangential sign to the solver frame
+    independently (V_T = omega r - rotation v_t), so a sign slip in either would show here.
+    Tolerance 1e-9: rounding, both solve the same equations on the same sheet."""
+    from diffprop.bem import behind
+
+    model, _, _, conditions = setup
+    prop = model.propeller
+    radius, n = float(prop.radius_m), conditions.shaft_speed_rps
+    r = np.linspace(float(prop.hub_radius_ratio), 1.0, 9) * radius
+    va = J * n * float(prop.diameter_m)
+    vx = va * (0.85 + 0.3 * (r / radius) ** 0.5)
+    vt = 0.08 * va * np.sin(np.pi * r / radius)             # swirl with the rotation
+    inflow = behind.radial_inflow(r, vx, vt)
+    point = behind.solve_in_wake(model, inflow, n, conditions, LINEAR)
+
+    def sampler(r_R, theta):
+        ax, tan = inflow.at(r_R * radius)
+        return ax / SHIP_SPEED, tan / SHIP_SPEED, jnp.zeros_like(ax)
+
+    abm = ab.prepare_all_blades(model, point.wake_nodes)
+    res = ab.quasi_steady_revolution(abm, sampler, n, SHIP_SPEED, angles=3,
+                                     conditions=conditions,
+                                     mean_axial_speed_m_s=point.mean_axial_speed_m_s)
+    np.testing.assert_allclose(res.total_thrust_coefficient,
+                               float(point.forces.thrust_coefficient), rtol=1e-9)
+    np.testing.assert_allclose(res.total_torque_coefficient,
+                               float(point.forces.torque_coefficient), rtol=1e-9)
+    np.testing.assert_allclose(float(res.efficiency), float(point.forces.efficiency), rtol=1e-9)
+    np.testing.assert_allclose(res.wake_jump[0, 0], point.flow.wake_jump, rtol=0,
+                               atol=1e-9 * float(jnp.max(jnp.abs(point.flow.wake_jump))))
+    np.testing.assert_allclose(res.section_tangential_m_s[0, 0],
+                               2 * np.pi * n * np.asarray(model.strips.radius_m)
+                               - prop.rotation * np.asarray(inflow.at(model.strips.radius_m)[1]),
+                               rtol=1e-12)
