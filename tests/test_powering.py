@@ -109,7 +109,8 @@ def test_bookkeeping_identities_hold():
 
 
 # ---- the implicit derivative through the panel solve --------------------------------------------
-MESH = MeshOptions(chordwise_panels=8, radial_panels=8, wake_panels=16, hub_upstream_panels=4,
+MESH = MeshOptions(chordwise_panels=8, radial_panels=8, wake_panels=16, wake_length_D=2.0,
+                   hub_upstream_panels=4,
                    hub_downstream_panels=4, hub_circumferential_panels=4)
 
 
@@ -132,8 +133,11 @@ class UniformBehind:
                     torque_Nm=out["KQ"] * rho * n**2 * d**5, eta=out["eta"])
 
 
+@pytest.mark.slow
 def test_shaft_speed_and_delivered_power_gradients_match_finite_differences():
-    """dn*/dx and dPD/dx through the shaft-speed root (implicit function theorem, one reverse
+    """(slow: about 4.5 min of CPU, nearly all compiling the reverse pass through the secant
+    and the panel solve; the implicit-derivative mechanics are checked cheaply by
+    test_implicit_root_derivative_analytic.) dn*/dx and dPD/dx through the shaft-speed root (implicit function theorem, one reverse
     pass of the thrust residual) against central differences of the re-solved root, along a
     random direction at a random admissible design of HSP-5 (8 x 8 panels, undisturbed wake
     pitch, full-scale friction at n: the Reynolds number moves with n).

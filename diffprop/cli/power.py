@@ -124,33 +124,78 @@ def _cell(v):
     return format(v, ".10g") if isinstance(v, float) else v
 
 
-def run(args) -> int:
-    from diffprop.powering.table import RowInputs, solve_row, water_conditions
+def build_inputs(pc, speeds_kn):
+    """(RowInputs per condition and speed, water conditions) of a powering case: every
+    resistance is evaluated here, before anything is solved or written (a speed outside a
+    given curve is a one-line error)."""
+    from diffprop.powering.table import RowInputs, water_conditions
 
-    pc = load_powering_case(args.case)
-    speeds = parse_values(args.speeds or DEFAULT_SPEEDS, "--speeds")
-    for v in speeds:
+    for v in speeds_kn:
         if not math.isfinite(v) or v <= 0.0:
             raise DiffpropError(f"--speeds: speed {v:g} kn is out of range (allowed: > 0)")
-    mesh = parse_mesh_argument(args.mesh) if args.mesh else None
-    options = mesh_options(pc.case, mesh=mesh)
     owc = load_openwater_case(pc.case)
     water_props = pc.hull_case.water
     water = water_conditions(float(water_props.density_kg_m3),
                              float(water_props.kinematic_viscosity_m2_s),
                              owc.conditions.friction_line)
     inputs = []
-    for cond in pc.conditions:                      # every resistance before anything is written
-        res = powering_resistance(pc, cond, speeds)
+    for cond in pc.conditions:
+        res = powering_resistance(pc, cond, speeds_kn)
         cav = CavitationConditions(shaft_depth_m=cond.shaft_depth_m,
                                    atmospheric_pressure_Pa=cond.atmospheric_pressure_Pa,
                                    vapour_pressure_Pa=float(water_props.vapour_pressure_Pa))
-        for v, rt in zip(speeds, [float(x) for x in res.total_resistance_N], strict=True):
+        for v, rt in zip(speeds_kn, [float(x) for x in res.total_resistance_N], strict=True):
             inputs.append(RowInputs(
                 condition=cond.name, speed_m_s=v * KNOT_M_S, resistance_N=rt,
                 source=cond.resistance_source, thrust_deduction=cond.thrust_deduction,
                 wake_fraction=cond.wake_fraction, eta_M=cond.eta_M, wake=cond.wake,
                 cavitation=cav))
+    return inputs, water, owc.settings
+
+
+def solve_table(propeller, inputs, water, options, settings, progress=None) -> list:
+    """Every row, in order; each condition's rows start from the previous speed's shaft speed
+    (the same KT / J^2: n scaled with V_A) and wake sheets."""
+    from diffprop.powering.table import solve_row
+
+    progress = progress or Progress(len(inputs), stream=_Null())
+    progress.row("preparing the panel model")
+    model = ow.prepare(propeller, options)
+    rows, guesses = [], {}
+    d = float(propeller.diameter_m)
+    for inp in inputs:
+        progress.row(f"{inp.condition} {inp.speed_m_s / KNOT_M_S:g} kn")
+        prev = guesses.get(inp.condition)
+        n_guess = None
+        if prev is not None:
+            n_guess = inp.speed_m_s * (1.0 - inp.wake_fraction) / (prev[0] * d)
+        row = solve_row(model, inp, water, settings=settings, shaft_speed_guess=n_guess,
+                        wake_pitch_guess=None if prev is None else prev[1],
+                        open_water_pitch_guess=None if prev is None else prev[2],
+                        stage=progress.stage)
+        guesses[inp.condition] = (row.point.advance_ratio, row.behind.wake_pitch_m,
+                                  row.open_water.wake_pitch_m)
+        rows.append(row)
+        progress.finish_row(f"{60.0 * row.point.shaft_speed_rps:.2f} rpm, |T/T_req - 1| = "
+                            f"{abs(row.shaft.residual):.1e}"
+                            + ("" if row.converged else ", NOT CONVERGED"))
+    return rows
+
+
+class _Null:
+    def write(self, text):
+        pass
+
+    def flush(self):
+        pass
+
+
+def run(args) -> int:
+    pc = load_powering_case(args.case)
+    speeds = parse_values(args.speeds or DEFAULT_SPEEDS, "--speeds")
+    mesh = parse_mesh_argument(args.mesh) if args.mesh else None
+    options = mesh_options(pc.case, mesh=mesh)
+    inputs, water, settings = build_inputs(pc, speeds)
     out = prepare_output_dir(args.out, COMMAND, FILES, force=args.force)
 
     prop = pc.propeller
@@ -162,30 +207,7 @@ def run(args) -> int:
         print(f"  {cond.name}: t = {cond.thrust_deduction:g}, w = {cond.wake_fraction:g}, "
               f"eta_M = {cond.eta_M:.4f}, shaft depth {cond.shaft_depth_m:g} m, resistance: "
               f"{cond.resistance_source}{note}")
-    progress = Progress(len(inputs))
-    progress.row("preparing the panel model")
-    model = ow.prepare(prop, options)
-    rows = []
-    guesses: dict[str, tuple] = {}
-    for inp in inputs:
-        progress.row(f"{inp.condition} {inp.speed_m_s / KNOT_M_S:g} kn")
-        prev = guesses.get(inp.condition)
-        n_guess = None
-        if prev is not None:
-            # the same KT / J^2 as the previous speed: n scales with V_A
-            j_prev, behind_pitch, ow_pitch = prev
-            va = inp.speed_m_s * (1.0 - inp.wake_fraction)
-            n_guess = va / (j_prev * float(prop.diameter_m))
-        row = solve_row(model, inp, water, settings=owc.settings, shaft_speed_guess=n_guess,
-                        wake_pitch_guess=None if prev is None else prev[1],
-                        open_water_pitch_guess=None if prev is None else prev[2],
-                        stage=progress.stage)
-        guesses[inp.condition] = (row.point.advance_ratio, row.behind.wake_pitch_m,
-                                  row.open_water.wake_pitch_m)
-        rows.append(row)
-        progress.finish_row(f"{60.0 * row.point.shaft_speed_rps:.2f} rpm, |T/T_req - 1| = "
-                            f"{abs(row.shaft.residual):.1e}"
-                            + ("" if row.converged else ", NOT CONVERGED"))
+    rows = solve_table(prop, inputs, water, options, settings, Progress(len(inputs)))
 
     write_csv(out / "power.csv", COLUMNS, ([_cell(v) for v in table_row(r)] for r in rows))
     write_csv(out / "power_details.csv", DETAIL_COLUMNS,
