@@ -140,13 +140,15 @@ def _aligned_pitch(model, flow, conditions, floor):
                                  inflow=conditions.inflow)
 
 
-def _undisturbed_pitch(model, conditions, floor):
-    return ow.undisturbed_wake_pitch(model, None, floor, inflow=conditions.inflow,
-                                     shaft_speed_rps=conditions.shaft_speed_rps)
+def _fixed_pitch(model, conditions, settings):
+    """The sheet's pitch where it is not aligned (and the alignment's start): the local
+    inflow's undisturbed pitch with its floor, or the blade's ("geometric")."""
+    return ow.fixed_wake_pitch(model, None, settings, inflow=conditions.inflow,
+                               shaft_speed_rps=conditions.shaft_speed_rps)
 
 
 _aligned_pitch_jit = jax.jit(_aligned_pitch, static_argnames=("floor",))
-_undisturbed_pitch_jit = jax.jit(_undisturbed_pitch, static_argnames=("floor",))
+_fixed_pitch_jit = jax.jit(_fixed_pitch, static_argnames=("settings",))
 _local_cp_jit = jax.jit(local_pressure_coefficient)
 _advance_ratio_jit = jax.jit(behind_advance_ratio)
 
@@ -175,7 +177,7 @@ def solve_in_wake(model: ow.OpenWaterModel, inflow: RadialInflow, shaft_speed_rp
     j = _advance_ratio_jit(prop, inflow, cond.shaft_speed_rps)
     floor = settings.wake_pitch_floor
     pitch = (initial_wake_pitch if initial_wake_pitch is not None
-             else _undisturbed_pitch_jit(model, cond, floor=floor))
+             else _fixed_pitch_jit(model, cond, settings=settings))
     kw = dict(kutta=settings.kutta, tolerance=settings.kutta_tolerance,
               max_iterations=settings.kutta_max_iterations, friction=settings.friction)
     converged, it = True, 0

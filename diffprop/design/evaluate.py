@@ -477,8 +477,7 @@ def behind_function(space: DesignSpace, inflow, shaft_speed_rps: float, *, mesh_
         point_ref = bh.solve_in_wake(model_ref, inflow, shaft_speed_rps, conditions, settings)
         wake_pitch_ref, wake_nodes_ref = point_ref.wake_pitch_m, point_ref.wake_nodes
     else:
-        wake_pitch_ref = bh._undisturbed_pitch_jit(model_ref, cond,
-                                                   floor=settings.wake_pitch_floor)
+        wake_pitch_ref = bh._fixed_pitch_jit(model_ref, cond, settings=settings)
         wake_nodes_ref = ow._wake_nodes_jit(model_ref, wake_pitch_ref)
     near_body, near_wake = fixed_pair_lists(model_ref, wake_nodes_ref)
     if pair_list_lengths is not None:
