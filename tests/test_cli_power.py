@@ -111,8 +111,8 @@ def test_refuses_to_overwrite_without_force(run, capsys):
 
 def test_bad_speeds_are_one_line_errors(run, capsys):
     _, case, out = run
-    rc = main(["power", "--case", str(case), "--speeds", "0.5", "--out", str(out / "x")])
+    rc = main(["power", "--case", str(case), "--speeds", "0.2", "--out", str(out / "x")])
     assert rc == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "0.5" in err
+    assert len(err.splitlines()) == 1 and "0.2" in err
     assert not (out / "x" / "power.csv").exists()
