@@ -2,7 +2,8 @@
 
     python benchmarks/studies/lifting_line_bound.py [--J 0.833] [--KT 0.150] [--KT-inviscid 0.1569]
         [--eta 0.7102] [--reynolds 1e6] [--circulation FILE.csv] [--strips 16]
-        [--turns 40] [--per-turn 96] [--ultimate-wake] [--no-hub-image] [--json FILE]
+        [--turns 40] [--per-turn 96] [--ultimate-wake] [--no-hub-image]
+        [--friction-line ittc78|ittc57] [--json FILE]
 
 A moderately loaded lifting line, independent of the panel solver: Z straight radial bound
 vortices carrying Gamma(r), trailing vortices as helices of constant radius at the local
@@ -17,9 +18,11 @@ Kutta-Joukowski force with a section drag D' = rho/2 V*^2 c C_D along the local 
     V*^2 = (V_A + u_a)^2 + (omega r - u_t)^2,  tan(beta_i) = (V_A + u_a) / (omega r - u_t),
 
 summed over Z blades; KT = T / (rho n^2 D^4), KQ = Q / (rho n^2 D^5), eta = J KT / (2 pi KQ).
-C_D is the solver's default friction: 2 C_F (1 + k) with the ITTC-57 line
-C_F = 0.075 / (log10 Re - 2)^2 and Hoerner's form factor k = 2 t/c + 60 (t/c)^4, the section
-Reynolds number scaled from Re(0.7R) by V* c (docs/theory.md).
+C_D is a friction line of the solver (``bem.forces.section_friction``; docs/theory.md):
+``--friction-line ittc78`` (default, the solver's default: the ITTC-1978 smooth-blade drag
+2 (1 + 2 t/c)(0.044 Re^(-1/6) - 5 Re^(-2/3))) or ``ittc57`` (2 C_F (1 + k) with the ITTC-57 line
+C_F = 0.075 / (log10 Re - 2)^2 and Hoerner's form factor k = 2 t/c + 60 (t/c)^4), the section
+Reynolds number scaled from Re(0.7R) by V* c.
 
 It reports, at the given J:
 
@@ -135,13 +138,14 @@ class LiftingLine:
 
     def __init__(self, advance_ratio, strips, reynolds_07R, hub_image=False, *,
                  blades=None, turns=40, per_turn=96, friction_scale=1.0,
-                 ultimate_wake=False):
+                 ultimate_wake=False, friction_line="ittc57"):
         _, prop = dtmb4119()
         table = prop.table
         self.blades = prop.blades if blades is None else blades
         self.ultimate_wake = ultimate_wake
         self.turns, self.per_turn = turns, per_turn
         self.friction_scale = friction_scale
+        self.friction_line = friction_line
         self.J = advance_ratio
         self.omega = np.pi / advance_ratio               # omega R / V_A = pi / J
         # cosine spacing, control points midway in the angle (Kerwin's lifting-line rule)
@@ -169,12 +173,12 @@ class LiftingLine:
             self.turns, self.per_turn, self.tan_beta_u)
 
     def drag_coefficient(self, speed):
-        """C_D = 2 C_F (1 + k), the solver's friction line (``bem.forces.section_friction``,
-        ITTC-57 with Hoerner's form factor) at Re scaled from Re(0.7R) by V* c, times
-        ``friction_scale``."""
+        """C_D of the solver's friction line ``friction_line`` (``bem.forces.section_friction``,
+        which returns C_D / 2) at Re scaled from Re(0.7R) by V* c, times ``friction_scale``."""
         ref = np.interp(0.7, self.r, speed * self.chord)
         re = self.reynolds_07R * speed * self.chord / ref
-        return self.friction_scale * 2 * np.asarray(section_friction(re, self.t_c, "ittc57"))
+        per_side = section_friction(re, self.t_c, self.friction_line)
+        return self.friction_scale * 2 * np.asarray(per_side)
 
     def forces(self, gamma, friction):
         ua = self.a_mat @ gamma
@@ -317,6 +321,8 @@ def main(argv=None):
                          "doubled) between 1 and 3 R downstream, as the solver's aligned wake")
     ap.add_argument("--circulation", default=None,
                     help="a circulation.csv of `diffprop openwater` (its row at --J)")
+    ap.add_argument("--friction-line", choices=("ittc78", "ittc57"), default="ittc78",
+                    help="section drag line (default: the solver's default, ittc78)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     case, prop = dtmb4119()
@@ -335,7 +341,8 @@ def main(argv=None):
     def line_():
         return LiftingLine(args.J, args.strips, args.reynolds, not args.no_hub_image,
                            turns=args.turns, per_turn=args.per_turn,
-                           ultimate_wake=args.ultimate_wake)
+                           ultimate_wake=args.ultimate_wake,
+                           friction_line=args.friction_line)
 
     for name in ["Betz-Lerbs optimum", *shapes]:
         for friction in (False, True):
@@ -371,7 +378,8 @@ def main(argv=None):
                        "eta_measured": args.eta, "reynolds_07R": args.reynolds,
                        "strips": args.strips, "turns": args.turns, "per_turn": args.per_turn,
                        "hub_image": not args.no_hub_image,
-                       "ultimate_wake": args.ultimate_wake, "rows": rows}, f, indent=1)
+                       "ultimate_wake": args.ultimate_wake,
+                       "friction_line": args.friction_line, "rows": rows}, f, indent=1)
 
 
 if __name__ == "__main__":
