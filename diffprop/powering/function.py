@@ -19,6 +19,10 @@ carry both the direct dependence on x and the one through n*. Definitions of the
 efficiencies: :mod:`diffprop.powering.bookkeeping` (eta_B = T V_A / (2 pi n Q) with
 V_A = V_S (1 - w); PD = 2 pi n Q; eta_D = eta_H eta_B = PE / PD at the root). The thrust
 identity (J_T, eta_O, eta_R) needs an open-water root and is left to the concrete driver.
+
+J here is V_S (1 - w) / (n D), the case's w; ``behind/J`` is the behind model's own mean
+(``bem.kinematics.mean_axial_speed`` of the pchip inflow), which differs from it by the
+interpolation of the wake's circumferential mean (7e-5 relative for the cruciform wake).
 """
 
 from __future__ import annotations
