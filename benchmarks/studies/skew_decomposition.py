@@ -17,6 +17,7 @@ length, forces of every blade strip). Each other row switches ONE choice to PROP
 * ``friction``  constant section drag C_D = 0.008 (smooth blade)
 * ``spacing``   PROPAN's spacings at diffprop's panel counts: radial cosine-type with 20 deg
                 end angles, chordwise full cosine (LE and TE)
+                (``chordwise`` and ``radial``: each half alone)
 * ``tip``       no elliptic tip closure: equal pressure on every strip (``tip_closure = 0``)
 * ``kutta``     equal pressure AT the trailing edge (``kutta = "pressure-te"``, extrapolated)
 * ``table``     piecewise-linear table interpolation (the table resampled linearly every
@@ -25,6 +26,10 @@ length, forces of every blade strip). Each other row switches ONE choice to PROP
 * ``strip``     the outermost strip left out of the forces
 * ``propan``    all of the above at once (PROPAN's problem at diffprop's panel counts)
 * ``propan40``  ``propan`` on PROPAN's 40 x 40 per side mesh (expensive)
+* ``propan-X``  ``propan`` with the one choice X (a name above) back at diffprop's default:
+                the same decomposition from PROPAN's end, cheap where the wake stays rigid
+* ``X+Y+..``    exactly the named choices at PROPAN's, e.g. ``wake+tip`` (cheap: one choice
+                added to the rigid wake)
 
 ``--mesh NC,MC`` replaces the design mesh's counts for every row (refinement study).
 """
@@ -104,7 +109,16 @@ def default_setup(variant: str):
 
 def setup(row: str, variant: str, counts=None):
     prop, opts, cond, settings = default_setup(variant)
-    switches = PROPAN_SWITCHES if row.startswith("propan") else (row,)
+    if row.startswith("propan-"):
+        back = row.split("-", 1)[1]
+        if back not in PROPAN_SWITCHES:
+            raise SystemExit(f"unknown choice {back!r} in {row!r} (known: "
+                             f"{', '.join(PROPAN_SWITCHES)})")
+        switches = tuple(s for s in PROPAN_SWITCHES if s != back)
+    elif "+" in row:
+        switches = tuple(row.split("+"))
+    else:
+        switches = PROPAN_SWITCHES if row.startswith("propan") else (row,)
     post = {"tip_closure": None, "exclude_outer_strip": False}
     if row == "propan40":
         counts = (40, 40)
@@ -121,6 +135,10 @@ def setup(row: str, variant: str, counts=None):
         elif s == "spacing":
             opts = opts.replace(chordwise_spacing="cosine",
                                 radial_spacing=cosine_end_angle_fractions(opts.radial_panels))
+        elif s == "chordwise":     # the chordwise half of "spacing"
+            opts = opts.replace(chordwise_spacing="cosine")
+        elif s == "radial":        # the radial half of "spacing"
+            opts = opts.replace(radial_spacing=cosine_end_angle_fractions(opts.radial_panels))
         elif s == "tip":
             post["tip_closure"] = 0
         elif s == "kutta":
@@ -215,10 +233,22 @@ def main(argv=None):
         if args.json:   # after every row: a long run keeps what it has
             atomic_write_text(args.json + ".partial", json.dumps(results, indent=1))
     print("\n".join(lines))
-    records = [{"row": row, "variant": v, **res[v]} for row, res in results["rows"].items()
-               for v in res]
-    report({"study": "skew_decomposition", "J": js, "mesh": list(counts or ("design",)),
-            "table": lines, "records": records}, args.json)
+    summary = {"study": "skew_decomposition", "mesh": "x".join(map(str, counts or ()))
+               or "design"}
+    for key in ("KT", "10KQ"):
+        summary[key] = {f"{row} {v} J={j:g}": res[v][key][k]
+                        for row, res in results["rows"].items() for v in res
+                        for k, j in enumerate(js)}
+    summary["skew_effect"] = {
+        f"{row} J={j:g}": skew_effect(res["as_given"]["KT"][k], res["zero_skew"]["KT"][k])
+        for row, res in results["rows"].items() for k, j in enumerate(js)}
+    summary["converged"] = {
+        f"{row} {v} J={j:g}": float(res[v]["kutta_converged"][k] and res[v]["wake_converged"][k])
+        for row, res in results["rows"].items() for v in res for k, j in enumerate(js)}
+    report(summary, args.json)
+    if args.json:   # the circulations G(r) beside it
+        atomic_write_text(str(Path(args.json).with_suffix("")) + "_circulation.json",
+                          json.dumps(results, indent=1))
 
 
 if __name__ == "__main__":
