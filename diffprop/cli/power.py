@@ -155,7 +155,7 @@ def build_inputs(pc, speeds_kn):
 
 def solve_table(propeller, inputs, water, options, settings, progress=None) -> list:
     """Every row, in order; each condition's rows start from the previous speed's shaft speed
-    (the same KT / J^2: n scaled with V_A) and wake sheets."""
+    (the same KT / J^2: n scaled with V_A) and behind-hull wake sheet."""
     from diffprop.powering.table import solve_row
 
     progress = progress or Progress(len(inputs), stream=_Null())
@@ -171,10 +171,8 @@ def solve_table(propeller, inputs, water, options, settings, progress=None) -> l
             n_guess = inp.speed_m_s * (1.0 - inp.wake_fraction) / (prev[0] * d)
         row = solve_row(model, inp, water, settings=settings, shaft_speed_guess=n_guess,
                         wake_pitch_guess=None if prev is None else prev[1],
-                        open_water_pitch_guess=None if prev is None else prev[2],
                         stage=progress.stage)
-        guesses[inp.condition] = (row.point.advance_ratio, row.behind.wake_pitch_m,
-                                  row.open_water.wake_pitch_m)
+        guesses[inp.condition] = (row.point.advance_ratio, row.behind.wake_pitch_m)
         rows.append(row)
         progress.finish_row(f"{60.0 * row.point.shaft_speed_rps:.2f} rpm, |T/T_req - 1| = "
                             f"{abs(row.shaft.residual):.1e}"

@@ -150,10 +150,17 @@ def cavitation_margin_grid(behind: bh.BehindPoint, inflow: bh.RadialInflow, rota
 
 def solve_row(model: ow.OpenWaterModel, inputs: RowInputs, water: ow.OpenWaterConditions, *,
               settings: ow.SolverSettings | None = None, shaft_speed_guess: float | None = None,
-              wake_pitch_guess=None, open_water_pitch_guess=None, rtol: float = ROOT_RTOL,
-              stage=None) -> PoweringRow:
+              wake_pitch_guess=None, rtol: float = ROOT_RTOL, stage=None) -> PoweringRow:
     """Solve one powering row (module docstring). ``stage(text)``, if given, is called before
-    each expensive step (for a progress display)."""
+    each expensive step (for a progress display).
+
+    Every behind-hull solve of the shaft-speed root starts its wake alignment from the same
+    sheet (``wake_pitch_guess``, e.g. the previous speed's, else the undisturbed inflow's), and
+    every open-water solve of the thrust identity from the behind-hull root's sheet: each
+    root's residual is then a function of its unknown alone, not of the order of the
+    evaluations. (The aligned wake can have more than one fixed point: on an 8 x 8 HSP-5 mesh
+    at J = 0.403 open water converges to KT = 0.1358 from the undisturbed sheet and to 0.1425
+    from a behind-hull sheet; chaining the starts made J_T depend on the root's path.)"""
     settings = powering_settings(settings)
     say = stage or (lambda text: None)
     prop = model.propeller
@@ -164,13 +171,10 @@ def solve_row(model: ow.OpenWaterModel, inputs: RowInputs, water: ow.OpenWaterCo
         raise ValueError(f"[conditions.{inputs.condition}] at {inputs.speed_m_s:g} m/s: the "
                          f"required thrust {t_req:g} N is not positive")
     inflow = mean_wake_inflow(inputs.wake, float(prop.radius_m), inputs.speed_m_s)
-    pitch = {"behind": wake_pitch_guess, "open": open_water_pitch_guess}
-
     def thrust_residual(n):
         say(f"shaft speed: {60.0 * n:.4f} rpm")
         p = bh.solve_in_wake(model, inflow, n, water, settings,
-                             initial_wake_pitch=pitch["behind"])
-        pitch["behind"] = p.wake_pitch_m
+                             initial_wake_pitch=wake_pitch_guess)
         return float(p.forces.thrust_N) / t_req - 1.0, p
 
     n0 = shaft_speed_guess or _first_guess_rps(prop, inputs.speed_m_s, inputs.wake_fraction)
@@ -192,15 +196,11 @@ def solve_row(model: ow.OpenWaterModel, inputs: RowInputs, water: ow.OpenWaterCo
         if ja != jb and (ktb - kta) / (jb - ja) < 0.0:
             slope = (ktb - kta) / (jb - ja)
     ow_cond = dataclasses.replace(water, shaft_speed_rps=n)
-    # open water at the same n and a nearby J: start from the behind sheet unless the previous
-    # row's open-water sheet is given
-    if pitch["open"] is None:
-        pitch["open"] = behind.wake_pitch_m
+    behind_sheet = behind.wake_pitch_m      # open water at the same n and a nearby J
 
     def identity_residual(j):
         say(f"thrust identity: J = {j:.5f}")
-        p = ow.solve_point(model, j, ow_cond, settings, initial_wake_pitch=pitch["open"])
-        pitch["open"] = p.wake_pitch_m
+        p = ow.solve_point(model, j, ow_cond, settings, initial_wake_pitch=behind_sheet)
         return float(p.forces.thrust_coefficient) / kt_b - 1.0, p
 
     identity = bracketed_root(identity_residual, j_b,
