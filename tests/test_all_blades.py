@@ -228,8 +228,8 @@ def test_blade_number_in_the_cruciform_wake(dtmb):
     4-blade propeller has a large 4P total-thrust harmonic (all four blades load in phase) and a
     5-blade one a small 5P harmonic (its blades meet the deficits one at a time: a total
     harmonic at 5P needs wake harmonics 5, 10, 15: none). Measured on this coarse mesh:
-    4P / mean about 4e-2, 5P / mean at rounding (1e-16); the bounds (> 1e-2, < 1e-6 and 100x
-    apart) leave room for the mesh. Blade pitch and wake: DTMB 4119 with 4 or 5 blades,
+    4P / mean 6.8e-2, 5P / mean 8e-16 (rounding); the bounds (> 1e-2, < 1e-6 and 100x apart)
+    leave room for the mesh. Blade pitch and wake: DTMB 4119 with 4 or 5 blades,
     undisturbed sheet (the test is of the blade phasing, not of the loading)."""
     from diffprop.hull import wake_field
 

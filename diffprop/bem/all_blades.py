@@ -35,7 +35,11 @@ mode 0 is the symmetric key-blade problem. Each mode's Kutta condition is the MC
 problem of ``solver.solve_flow``: with M_m = A_hat_m^-1 W_hat_m,
 Delta phi_hat_m = (I - K M_m)^-1 K A_hat_m^-1 r_hat_m. The factors and M_m are built once per
 geometry; every blade angle of a revolution is then a new right-hand side (all angles in one
-batch of triangular solves).
+batch of triangular solves). The pressure Kutta condition (``kutta="pressure"`` or
+"pressure-te", the equations of ``solver.solve_flow`` on every blade) is Newton's method with
+the exact Jacobian on the Z MC jumps of each angle, from the Morino jumps, with the potential
+affine in the jumps, phi = A^-1 r + (A^-1 W) Delta phi (:func:`solve_body`,
+:func:`wake_influence_blocks`).
 
 Quasi-steady (labelled so in every output): at each blade angle the flow is solved as if the
 inflow each blade sees there were steady, and the pressure is Bernoulli's with each panel's
@@ -62,7 +66,6 @@ angle advances as theta_0 = rotation * 2 pi n t (clockwise for a right-handed pr
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import jax
 import jax.numpy as jnp
@@ -553,7 +556,8 @@ class QuasiSteadyRevolution:
 def harmonics(values, axis=0):
     """(amplitude, phase) of orders q = 0 .. A // 2 along ``axis`` (A equal steps of one
     period): x = a_0 + sum a_q cos(q psi - phase_q); a_0 is the mean, and at q = A / 2
-    (even A) the amplitude of the alternating term."""
+    (even A) the amplitude of the alternating term. Content above A / 2 aliases (order q
+    shows at |q - k A|): e.g. at 24 angles a 5-blade total's 20P appears as 4P."""
     a = values.shape[axis]
     f = jnp.fft.rfft(values, axis=axis) / a
     q = jnp.arange(f.shape[axis])
