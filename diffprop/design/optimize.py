@@ -221,7 +221,9 @@ def _condition_value_and_grad(g, x, lam, mu, weight, pd_ref, margin, rho):
                    root_converged=out["root_converged"],
                    wake_converged=out["behind/wake_converged"],
                    kutta_converged=out["behind/kutta_converged"],
-                   shaft_speed_rps=out["shaft_speed_rps"])
+                   shaft_speed_rps=out["shaft_speed_rps"], eta_D=out["eta_D"],
+                   eta_H=out["eta_H"], cp_min_local=out["behind/Cp_min_local_soft"],
+                   sigma_top=jnp.min(out["behind/sigma_local"], axis=1))
         return f + al.psi(cav, lam, mu), aux
 
     return jax.value_and_grad(merit, has_aux=True)(x)
@@ -239,6 +241,15 @@ def _geometry_value_and_grad(space, x, lam, mu, arrays, zero_tip):
 @partial(jax.jit, static_argnames=("zero_tip",))
 def _geometry(space, x, arrays, zero_tip):
     return geometric_constraints(space, x, arrays, zero_tip)
+
+
+def condition_outputs(c, x, opt: OptimizeSettings) -> dict:
+    """The model outputs of condition ``c`` at x (through the value-and-gradient function, so
+    no second compile; concrete numpy)."""
+    (_, aux), _ = _condition_value_and_grad(
+        c.powering, jnp.asarray(x), jnp.asarray(0.0), jnp.asarray(1.0), jnp.asarray(c.weight),
+        jnp.asarray(c.pd_ref_W), jnp.asarray(opt.margin), jnp.asarray(opt.ks_rho))
+    return {k: np.asarray(v) for k, v in aux.items()}
 
 
 # ---- the problem -----------------------------------------------------------------------------
@@ -351,8 +362,8 @@ class DesignProblem:
         prop = to_propeller(self.space, xj)
         g = np.zeros(self.n_constraints)
         for k, c in enumerate(self.conditions):
-            o = c.powering(xj)
-            cav, cav_min = cavitation_constraint(o, self.opt.margin, self.opt.ks_rho)
+            o = condition_outputs(c, xj, self.opt)
+            cav, cav_min = o["cavitation"], o["cavitation_min"]
             g[k] = float(cav)
             thrust, torque = float(o["thrust_N"]), float(o["torque_Nm"])
             out["conditions"][c.name] = dict(
@@ -363,8 +374,8 @@ class DesignProblem:
                 required_thrust_N=c.required_thrust_N,
                 thrust_residual=float(o["thrust_residual"]),
                 root_converged=bool(o["root_converged"]),
-                wake_converged=bool(o["behind/wake_converged"]),
-                kutta_converged=bool(o["behind/kutta_converged"]),
+                wake_converged=bool(o["wake_converged"]),
+                kutta_converged=bool(o["kutta_converged"]),
                 cavitation_margin_ks=float(cav), cavitation_margin_min=float(cav_min),
                 ks_bias=float(cav_min) - float(cav),
                 keller_area_ratio=float(keller_area_ratio(
@@ -373,8 +384,8 @@ class DesignProblem:
                     atmospheric_pressure_Pa=c.cavitation.atmospheric_pressure_Pa,
                     vapour_pressure_Pa=self.vapour_pressure_Pa)),
                 taylor_root_stress_MPa=taylor_root_stress(prop, thrust, torque) * 1e-6,
-                cp_min_local=np.asarray(o["behind/Cp_min_local_soft"]).tolist(),
-                sigma_top=np.asarray(o["behind/sigma_local"])[:, 0].tolist())
+                cp_min_local=np.asarray(o["cp_min_local"]).tolist(),
+                sigma_top=np.asarray(o["sigma_top"]).tolist())
         g[nc:] = self.geometry(x)
         for name, v in zip(self.constraint_names, g, strict=True):
             out["constraints"][name] = dict(margin=float(v), satisfied=bool(v >= 0.0))
@@ -426,8 +437,11 @@ def build_conditions(space, powering_case, opt: OptimizeSettings, mesh_options, 
                               diameter_m=float(prop.diameter_m),
                               density_kg_m3=float(wp.density_kg_m3), shaft_speed_ref=n,
                               slope_ref=slope_from_history(row.shaft.history))
-        say(f"{cond.name}: baseline PD (traced model)")
-        pd_ref = float(g(jnp.zeros(space.size))["PD_W"])
+        say(f"{cond.name}: baseline PD (traced model, compiles the gradient)")
+        (_, aux), _ = _condition_value_and_grad(
+            g, jnp.zeros(space.size), jnp.asarray(0.0), jnp.asarray(1.0), jnp.asarray(1.0),
+            jnp.asarray(1.0), jnp.asarray(opt.margin), jnp.asarray(opt.ks_rho))
+        pd_ref = float(aux["PD_W"])
         out.append(ConditionModel(
             name=cond.name, weight=float(opt.weights[cond.name]), powering=g, pd_ref_W=pd_ref,
             cavitation=cav, speed_m_s=cond.speed_m_s, wake_fraction=cond.wake_fraction,
