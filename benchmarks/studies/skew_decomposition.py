@@ -24,7 +24,9 @@ length, forces of every blade strip). Each other row switches ONE choice to PROP
                 0.005 R, so that diffprop's pchip/spline follows the broken line)
 * ``hub``       PROPAN's hub length (nose and tail about 0.25 D from the root LE / TE)
 * ``strip``     the outermost strip left out of the forces
-* ``propan``    all of the above at once (PROPAN's problem at diffprop's panel counts)
+* ``propan``    all of the above at once (PROPAN's problem at diffprop's panel counts; at 20
+                per side the full-cosine chordwise spacing under-resolves the leading edge,
+                KT -18 % at J = 0.5: compare ``wake+friction+tip+kutta+table+hub+strip``)
 * ``propan40``  ``propan`` on PROPAN's 40 x 40 per side mesh (expensive)
 * ``propan-X``  ``propan`` with the one choice X (a name above) back at diffprop's default:
                 the same decomposition from PROPAN's end, cheap where the wake stays rigid
