@@ -19,7 +19,7 @@ condition, tip immersion (h - R)/D = 0.87), negative image (phi = 0; ERRATA 14),
   and one more;
 * ``revolution_image``: ``image.image_revolution`` at ``--angles`` angles: per angle the image
   blocks D', S', W' (Z N x Z N, far form) and a GMRES solve preconditioned by the circulant
-  solve; first call and one more.
+  solve; its compilation (``revolution_image_compile``, ahead of time) and one run.
 
 Prints a table and with ``--json`` writes it (benchmarks/_report.py), with the peak resident
 memory (ru_maxrss) and the results: mean KT, KQ with and without the image, their change, the
@@ -108,8 +108,10 @@ def main(argv=None) -> dict:
     run = partial(im.image_revolution, abm, sampler, n, ship_speed, args.angles,
                   depth_m=args.depth_m, image=args.image, conditions=conditions,
                   mean_axial_speed_m_s=va_mean, geometry=geom, pairs=pairs)
-    res, t_first = _timed(run)
-    res, t_again = _timed(run)
+    t = time.perf_counter()
+    compiled = run(lower_only=True).compile()
+    t_compile = time.perf_counter() - t
+    res, t_again = _timed(run, compiled=compiled)
     total = time.perf_counter() - t0
 
     kt_b, _ = ab.harmonics(res.thrust_coefficient[:, 0])
@@ -138,7 +140,7 @@ def main(argv=None) -> dict:
                     "all_blade_build": t_build, "image_pairs": t_pairs,
                     "revolution_no_image_first": t_plain_first,
                     "revolution_no_image": t_plain,
-                    "revolution_image_first": t_first, "revolution_image": t_again,
+                    "revolution_image_compile": t_compile, "revolution_image": t_again,
                     "total": total},
         "peak_memory_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         "KT_mean_image": kt,

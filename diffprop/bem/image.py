@@ -460,12 +460,15 @@ def image_revolution(abm: ab.AllBladeModel, wake_sampler, shaft_speed_rps: float
                      mean_axial_speed_m_s=None, friction: bool = True,
                      tolerance: float = 1e-11, max_iterations: int = 5,
                      geometry: ImageGeometry | None = None,
-                     pairs: ImagePairs | None = None) -> ImageRevolution:
+                     pairs: ImagePairs | None = None, compiled=None,
+                     lower_only: bool = False) -> ImageRevolution:
     """One quasi-steady revolution with the free-surface image at shaft depth ``depth_m``
     (module eq. 2; linear (Morino) Kutta; inflow as ``all_blades.quasi_steady_revolution``,
     whose ``image = "none"`` result this reproduces). ``image``: "negative" (default),
     "rigid", "none". ``geometry``, ``pairs``: :func:`image_geometry`,
     :func:`image_near_pairs` if already built. ``result.converged`` per angle is the flag.
+    ``lower_only``: return the lowered program instead (``.compile()`` it and pass it back as
+    ``compiled``: benchmarks time compilation and the run apart).
     """
     sign = image_sign(image)
     model = abm.model
@@ -487,10 +490,14 @@ def image_revolution(abm: ab.AllBladeModel, wake_sampler, shaft_speed_rps: float
         mean_axial_speed_m_s = ship_speed_m_s * ab.volumetric_mean_axial(
             wake_sampler, prop.hub_radius_ratio)
     j = mean_axial_speed_m_s / (shaft_speed_rps * prop.diameter_m)
-    kt, kq, kt_m, kq_m, jump, rel = _image_revolution_jit(
-        abm, geom, pairs, v_panels, v_strips, theta0, j, jnp.asarray(ship_speed_m_s, float),
-        jnp.asarray(depth_m, float), conditions, sign=sign, friction=bool(friction),
-        tolerance=float(tolerance), max_iterations=int(max_iterations))
+    args = (abm, geom, pairs, v_panels, v_strips, theta0, j, jnp.asarray(ship_speed_m_s, float),
+            jnp.asarray(depth_m, float), conditions)
+    static = dict(sign=sign, friction=bool(friction), tolerance=float(tolerance),
+                  max_iterations=int(max_iterations))
+    if lower_only:
+        return _image_revolution_jit.lower(*args, **static)
+    run = _image_revolution_jit if compiled is None else (lambda *a, **_: compiled(*a))
+    kt, kq, kt_m, kq_m, jump, rel = run(*args, **static)
     return ImageRevolution(
         blade_angle_rad=theta0, advance_ratio=j, thrust_coefficient=kt, torque_coefficient=kq,
         total_thrust_coefficient=kt.sum(1), total_torque_coefficient=kq.sum(1),
