@@ -226,3 +226,78 @@ def test_hsp5_root_overlaps_and_the_gradients_of_the_geometric_constraints():
         e[k] = h * problem.scale[k]
         fd = (problem.geometry(x + e) - problem.geometry(x - e)) / (2 * e[k])
         np.testing.assert_allclose(np.asarray(jac)[:, k], fd, rtol=1e-6, atol=1e-6)
+
+
+# ---- the written case ------------------------------------------------------------------------
+
+def test_written_case_rereads_to_the_same_eta(tmp_path):
+    """The optimised design written as a case (41 radii, the case's other sections with
+    absolute paths) loads as a powering case and gives the same open-water eta as the design
+    it came from. The issue's goal is 1e-4; measured 1.9e-4 (mesh 6 x 6, J = 0.5, random
+    design): the 41-radius table re-interpolates the 17-station curves (pchip / spline of
+    samples, different end slopes for the continuation into the hub gap), so the tolerance
+    here is 5e-4 and the goal is missed by the re-interpolation (reported)."""
+    from diffprop.bem import openwater as ow
+    from diffprop.cli.optimize import resampled_propeller, write_design_case
+    from diffprop.design.parameterisation import to_propeller
+    from diffprop.geometry.mesh import MeshOptions
+    from diffprop.io.behind_case import load_powering_case
+    from diffprop.io.propeller import load_propeller
+
+    case = load_case("uv120")
+    prop0 = load_propeller(case)
+    space = make_design_space(prop0, ("pitch", "chord", "camber"), control_points=4)
+    rng = np.random.default_rng(7)
+    x = rng.uniform(-0.5, 0.5, space.size) * np.array([0.1] * 4 + [0.15] * 4 + [0.01] * 4)
+    prop = to_propeller(space, jnp.asarray(x))
+    written = resampled_propeller(prop)
+    assert np.asarray(written.table.r_R).size == 41
+    path = write_design_case(prop, tmp_path / "optimized.toml", case)
+    pc = load_powering_case(str(path))                     # every section reads back
+    assert [c.name for c in pc.conditions] == ["submerged", "surface"]
+    back = pc.propeller
+    opts = MeshOptions(chordwise_panels=6, radial_panels=6)
+    settings = ow.SolverSettings(wake_pitch="undisturbed")
+    eta = [float(ow.solve_point(ow.prepare(p, opts), 0.5, None, settings).forces.efficiency)
+           for p in (prop, back)]
+    assert abs(eta[1] - eta[0]) < 5e-4, eta
+
+
+# ---- the objective's gradient through the panel model ----------------------------------------
+
+@pytest.mark.slow
+def test_objective_gradient_matches_central_differences():
+    """d(merit)/dz of the uv120 problem (both conditions: PD ratios through the shaft-speed
+    root, KS cavitation, geometry) equals central differences at a random admissible design,
+    mesh 6 x 6, along 3 variables: rtol 1e-4 (FD step 1e-5 in the scaled variables; the wake
+    alignment converged to 1e-12 and the root to 1e-10, so the FD noise is ~1e-6)."""
+    from diffprop.design.optimize import build_conditions, design_space_for
+    from diffprop.geometry.mesh import MeshOptions
+    from diffprop.io.behind_case import load_powering_case
+    from diffprop.io.openwater_case import load_openwater_case
+    from diffprop.powering.table import powering_settings, water_conditions
+
+    pc = load_powering_case("uv120")
+    opt = load_optimize_settings(pc.case, [c.name for c in pc.conditions])
+    opts = MeshOptions(chordwise_panels=6, radial_panels=6)
+    owc = load_openwater_case(pc.case)
+    wp = pc.hull_case.water
+    water = water_conditions(float(wp.density_kg_m3), float(wp.kinematic_viscosity_m2_s),
+                             owc.conditions.friction_line)
+    settings = powering_settings(owc.settings)
+    space = design_space_for(pc.propeller, opt)
+    conds = build_conditions(space, pc, opt, opts, water, settings)
+    problem = DesignProblem(space, conds, opt, opts, float(wp.density_kg_m3),
+                            float(wp.vapour_pressure_Pa))
+    rng = np.random.default_rng(11)
+    z = rng.uniform(-0.05, 0.05, space.size)
+    lam = np.abs(rng.normal(size=problem.n_constraints)) * 0.1
+    mu = 10.0
+    ev = problem.evaluate(z, lam, mu)
+    h = 1e-5
+    for k in rng.choice(space.size, 3, replace=False):
+        e = np.zeros(space.size)
+        e[k] = h
+        fd = (problem.evaluate(z + e, lam, mu).merit
+              - problem.evaluate(z - e, lam, mu).merit) / (2 * h)
+        assert ev.grad[k] == pytest.approx(fd, rel=1e-4, abs=1e-7), (k, ev.grad[k], fd)

@@ -225,9 +225,52 @@ def _portable_sections(case) -> dict:
     return {k: fix(v) for k, v in case.data.items() if k not in ("propeller", "optimize")}
 
 
+def _toml_inline(v) -> str:
+    from diffprop.io.propeller_writer import _toml_key, _toml_value
+
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_inline(w)}" for k, w in v.items()) + "}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_inline(w) for w in v) + "]"
+    return _toml_value(v)
+
+
+def sections_toml(data: dict) -> str:
+    """TOML of ``{section: {key: value | {sub: ...}}}``; arrays of tables inline (the
+    propeller writer's ``toml_text`` has no arrays of tables)."""
+    from diffprop.io.propeller_writer import _toml_key
+
+    lines: list[str] = []
+
+    def table(name, body):
+        scalars = {k: v for k, v in body.items() if not isinstance(v, dict)}
+        subs = {k: v for k, v in body.items() if isinstance(v, dict)}
+        if scalars or not subs:
+            lines.extend(["", f"[{name}]"])
+            lines.extend(f"{_toml_key(k)} = {_toml_inline(v)}" for k, v in scalars.items())
+        for k, v in subs.items():
+            table(f"{name}.{_toml_key(k)}", v)
+
+    for name, body in data.items():
+        table(_toml_key(name), body)
+    return "\n".join(lines) + "\n"
+
+
+def write_design_case(propeller, path, case, comment: str | None = None) -> Path:
+    """The design as a case: ``[propeller]`` + its 41-radius table (``write_case``), then the
+    case's other sections with absolute file paths (:func:`_portable_sections`)."""
+    from diffprop.io.output import atomic_write_text
+    from diffprop.io.propeller_writer import write_case
+
+    path = write_case(resampled_propeller(propeller), path, comment=comment)
+    return atomic_write_text(path, path.read_text() + sections_toml(_portable_sections(case)))
+
+
 def resampled_propeller(prop, n: int = WRITTEN_RADII):
-    """The propeller with its table evaluated at ``n`` radii over the table's span (the same
-    interpolation rules as every solve)."""
+    """The propeller with its table evaluated at ``n`` equally spaced radii over the table's
+    span (the same interpolation rules as every solve). Re-reading it re-interpolates the
+    samples: open-water eta moves by ~2e-4 on a 6 x 6 mesh (tests/test_optimize.py); keeping
+    the original stations in the set or tabulating the hub gap made it worse (4-5e-4)."""
     import jax.numpy as jnp
 
     from diffprop._pytree import replace
@@ -280,7 +323,6 @@ def run(args) -> int:
     from diffprop.io.openwater_case import load_openwater_case
     from diffprop.io.optimize_case import load_optimize_settings
     from diffprop.io.output import atomic_write_text, prepare_output_dir, write_csv
-    from diffprop.io.propeller_writer import write_case
     from diffprop.powering.table import powering_settings, water_conditions
 
     pc = load_powering_case(args.case)
@@ -363,10 +405,10 @@ def run(args) -> int:
     cols = HISTORY_COLUMNS + sorted({k for h in history for k in h} - set(HISTORY_COLUMNS))
     write_csv(out / "history.csv", cols,
               ([_cell(h.get(k, "")) for k in cols] for h in history))
-    write_case(resampled_propeller(prop), out / "optimized.toml",
-               other_sections=_portable_sections(pc.case),
-               comment=f"diffprop optimize --case {pc.case.name}: {state.status} after "
-                       f"{state.iteration} iterations, objective {after['objective']:.6f}")
+    write_design_case(prop, out / "optimized.toml", pc.case,
+                      comment=f"diffprop optimize --case {pc.case.name}: {state.status} after "
+                              f"{state.iteration} iterations, objective "
+                              f"{after['objective']:.6f}")
     from diffprop.plots.optimize import plot_distributions, plot_history
     plot_distributions(prop0, prop, out / "distributions.png",
                        title=f"{pc.case.name}: {prop0.name} and the optimised blade")

@@ -114,6 +114,7 @@ def propeller_section(propeller: Propeller, table_name: str) -> dict:
         "meanline": propeller.meanline,
         "blade_table": str(table_name),
         "rake_deg": 0.0,
+        "blade_roughness_m": float(np.asarray(propeller.blade_roughness_m)),
     }
 
 
