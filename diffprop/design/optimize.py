@@ -437,7 +437,20 @@ def build_conditions(space, powering_case, opt: OptimizeSettings, mesh_options, 
                               diameter_m=float(prop.diameter_m),
                               density_kg_m3=float(wp.density_kg_m3), shaft_speed_ref=n,
                               slope_ref=slope_from_history(row.shaft.history))
-        say(f"{cond.name}: baseline PD (traced model, compiles the gradient)")
+        out.append((cond, rt, cav, row, g))
+    # one compiled program for every condition: pad the pair lists to common lengths
+    from diffprop._pytree import replace as _replace
+    from diffprop.bem import influence
+
+    lb = max(int(c[4].behind.near_body.valid.shape[0]) for c in out)
+    lw = max(int(c[4].behind.near_wake.valid.shape[0]) for c in out)
+    built, out = out, []
+    for cond, rt, cav, row, g in built:
+        f = g.behind
+        f = _replace(f, near_body=influence.pad_to_length(f.near_body, lb),
+                     near_wake=influence.pad_to_length(f.near_wake, lw))
+        g = _replace(g, behind=f)
+        say(f"{cond.name}: baseline PD (traced model, compiles the gradient once)")
         (_, aux), _ = _condition_value_and_grad(
             g, jnp.zeros(space.size), jnp.asarray(0.0), jnp.asarray(1.0), jnp.asarray(1.0),
             jnp.asarray(1.0), jnp.asarray(opt.margin), jnp.asarray(opt.ks_rho))
