@@ -276,3 +276,29 @@ def test_thrust_change_decays_like_the_inverse_cube_of_depth(prop_setup):
     assert abs(slope + 3.0) <= 0.2, (slope, neg)
     rigid = change(depths[0], pairs[0], "rigid")
     assert rigid > 0.0 and abs(rigid / -neg[0] - 1.0) < 0.05, (rigid, neg[0])
+
+
+@pytest.mark.slow
+def test_mean_thrust_gradient_with_the_image_matches_finite_differences(prop_setup):
+    """d KT_mean / d h through the image revolution (the image blocks depend on h; the solve
+    is differentiated implicitly by custom_linear_solve with the transposed GMRES) against a
+    central difference (step 1e-4 m; truncation ~ (1e-4/h)^2 KT'''/KT' ~ 1e-7 relative):
+    relative agreement 1e-5 (scratch measurement: AD 9.270630775e-4, FD 9.270632285e-4 at
+    h = 1.5 D, 4 angles, 2e-7). Slow: about 2 min of compilation."""
+    abm, geom, conditions, sampler = prop_setup
+    n = conditions.shaft_speed_rps
+    d = float(abm.model.propeller.diameter_m)
+    theta0 = np.asarray(ab.blade_angles(4, abm.model.mesh.rotation))
+    h0 = 1.5 * d
+    pairs = im.image_near_pairs(geom, h0, theta0)
+
+    def kt(h):
+        return im.image_revolution(abm, sampler, n, SHIP_SPEED, 4, depth_m=h,
+                                   image="negative", conditions=conditions, geometry=geom,
+                                   pairs=pairs, friction=False).mean_thrust_coefficient
+
+    ad = float(jax.grad(kt)(h0))
+    step = 1e-4
+    fd = (float(kt(h0 + step)) - float(kt(h0 - step))) / (2.0 * step)
+    assert ad > 0.0                       # deeper: less of the phi = 0 surface's thrust loss
+    np.testing.assert_allclose(ad, fd, rtol=1e-5)
