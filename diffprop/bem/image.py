@@ -35,8 +35,8 @@ outside the fluid) and the Gauss row sum of the real body is unchanged; the rows
 doublet matrix of a closed body sum to 0 (a closed surface subtends 0 at an exterior point).
 Checked exactly (tests/test_image.py): on plane points the kernels of (1) give phi = 0
 (negative) and d phi / dn = 0 (rigid) to rounding, for sources and doublets; the added mass of
-a sphere moving parallel to the plane follows the two-sphere reflection series (:func:`
-sphere_added_mass_ratio`).
+a sphere moving parallel to the plane follows the two-sphere reflection series
+(:func:`sphere_added_mass_ratio`); the mean thrust change decays like h^-3.
 
 Frame (docs/architecture.md, docs/wake.md): x downstream, theta from +y toward +z. At blade
 angle theta_0 of blade 0 (wake-table convention, theta_w = 0 at 12 o'clock, a blade-fixed point
@@ -56,7 +56,9 @@ proves it from the distances to the plane and :func:`image_near_pairs` builds ex
 lists where it does not hold. (2) is solved per blade angle by GMRES (Saad & Schultz 1986,
 ``jax.scipy.sparse.linalg.gmres``) preconditioned by the image-free circulant solve
 (``all_blades.solve_circulant``), differentiated implicitly (``jax.lax.custom_linear_solve``,
-the transposed solve by GMRES with the transposed circulant solve).
+the transposed solve by GMRES with the transposed circulant solve). Linear (Morino) Kutta only.
+Cost: the dense per-angle blocks dominate (HSP-5 design mesh, 72 angles: 406 s on the loaded
+2-core box, ``benchmarks/behind_image.py``).
 """
 
 from __future__ import annotations
