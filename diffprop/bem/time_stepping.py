@@ -41,6 +41,12 @@ The steps run in one ``jax.lax.scan`` (the wake history is a rolling (NW-1, MC) 
 every linear solve goes through ``solver.linear_solve`` (implicitly differentiated), so the
 whole history is differentiable in the inflow and the geometry.
 
+* pressure Kutta (``kutta="pressure"``): p_back = p_face on the trailing-edge panels with
+  the unsteady term of (2) included, Newton on the MC jumps per step from the linear value.
+  The linear form leaves a trailing-edge load rho d(Delta phi)/dt, and in a gust it
+  overestimates the lift amplitude by 30 % at k = 1 (AR 40 wing, tests/test_time_stepping.py);
+  the pressure form brings it to the Sears function within the 3-D and thickness effects.
+
 In steady inflow every row's strength tends to one value per strip and (1) becomes the
 steady equation with W = sum_k W_k (the strip matrix of the same sheet), so a run from rest
 settles to ``solver.solve_flow`` on that sheet (tests/test_time_stepping.py).
@@ -156,24 +162,38 @@ def time_stepping_system(body: solver.BemBody, matrices: solver.BodyMatrices,
 @pytree_dataclass
 class UnsteadyHistory:
     """Per step n = 0 .. T-1: potential (T, N), total surface velocity (T, N, 3),
-    pressure p - p_0 (T, N) by eq. (2), the shed doublet g^n (T, MC) and the final wake
-    strengths per row (NW, MC) (row 0 the newest)."""
+    pressure p - p_0 (T, N) by eq. (2), the shed doublet g^n (T, MC), the final wake
+    strengths per row (NW, MC) (row 0 the newest), the pressure Kutta's residual per step
+    (T,) (max |p_back - p_face| / (0.5 rho |V_in|^2); zeros for the linear form) and whether
+    every step's Newton iteration converged (to 10 x its tolerance)."""
 
     potential: jnp.ndarray
     velocity: jnp.ndarray
     pressure: jnp.ndarray
     wake_jump: jnp.ndarray
     final_wake: jnp.ndarray
+    kutta_residual: jnp.ndarray
+    kutta_converged: jnp.ndarray
     time_step_s: float = static_field(default=0.0)
 
 
 def time_step(body: solver.BemBody, system: TimeSteppingSystem, inflow, time_step_s: float, *,
               density: float = 1000.0, panels=None, initial_wake=None,
-              keep_velocity: bool = True) -> UnsteadyHistory:
+              keep_velocity: bool = True, kutta: str = "linear", tolerance: float = 1e-10,
+              max_iterations: int = 20) -> UnsteadyHistory:
     """Run eq. (1)-(2) over the inflow history ``inflow`` (T, N, 3) (V_in at the key
     centroids at t_n = n dt), linear Kutta at every step, from the wake ``initial_wake``
     (NW, MC) (default zeros: the body started impulsively at t_0 from rest). One
-    ``lax.scan`` over the steps; every solve reuses ``system``'s factors."""
+    ``lax.scan`` over the steps; every solve reuses ``system``'s factors.
+
+    ``kutta``: "linear" (Morino, g^n = phi_back - phi_face) or "pressure": equal pressure
+    (2), unsteady term included, on the two trailing-edge panels of every strip, by Newton on
+    the MC jumps from the linear value (``solver._pressure_kutta``: exact Jacobian, implicitly
+    differentiated); the residual is normalised by 0.5 rho |V_in|^2 at the back TE panel.
+    The linear form leaves a trailing-edge load rho d(Delta phi)/dt, which grows with the
+    reduced frequency (Kinnas & Hsin 1992); no tip closure or radial dissipation here."""
+    if kutta not in ("linear", "pressure"):
+        raise ValueError(f"kutta must be 'linear' or 'pressure', got {kutta!r}")
     panels = solver.body_panels(body) if panels is None else panels
     face, back = solver.trailing_edge_panels(body)
     nw, n, mc = system.wake_rows.shape
@@ -194,20 +214,35 @@ def time_step(body: solver.BemBody, system: TimeSteppingSystem, inflow, time_ste
         rhs = -s @ sigma + older @ history.reshape(-1)
         phi_p = solver.linear_solve(a, system.factors, rhs)
         g = kutta_solve(phi_p[back] - phi_p[face])
-        phi = phi_p + m0 @ g
-        vel, p_quasi = solver._surface_flow(body, panels, phi, v_in, density)
-        dphi_dt = jnp.where(index >= 2, (3.0 * phi - 4.0 * phi1 + phi2) / (2.0 * dt),
-                            jnp.where(index == 1, (phi - phi1) / dt, 0.0))
-        p = p_quasi - density * dphi_dt
+
+        def flow(jump):
+            phi = phi_p + m0 @ jump
+            vel, p_quasi = solver._surface_flow(body, panels, phi, v_in, density)
+            dphi_dt = jnp.where(index >= 2, (3.0 * phi - 4.0 * phi1 + phi2) / (2.0 * dt),
+                                jnp.where(index == 1, (phi - phi1) / dt, 0.0))
+            return phi, vel, p_quasi - density * dphi_dt
+
+        if kutta == "pressure":
+            scale = 0.5 * density * jnp.sum(v_in[back] ** 2, -1)
+
+            def residual(jump):
+                p_jump = flow(jump)[2]
+                return (p_jump[back] - p_jump[face]) / scale
+
+            g, (_, res) = solver._pressure_kutta(residual, g, tolerance, max_iterations)
+        else:
+            res = jnp.zeros(())
+        phi, vel, p = flow(g)
         new_wake = jnp.concatenate([g[None], history], axis=0)
-        out = (phi, vel if keep_velocity else jnp.zeros((0,)), p, g)
+        out = (phi, vel if keep_velocity else jnp.zeros((0,)), p, g, res)
         return (new_wake, phi, phi1), out
 
     zeros = jnp.zeros(n)
     steps = jnp.arange(inflow.shape[0])
-    (wake, _, _), (phi, vel, p, g) = jax.lax.scan(step, (wake0, zeros, zeros),
-                                                  (jnp.asarray(inflow, float), steps))
-    return UnsteadyHistory(phi, vel, p, g, wake, dt)
+    (wake, _, _), (phi, vel, p, g, res) = jax.lax.scan(step, (wake0, zeros, zeros),
+                                                       (jnp.asarray(inflow, float), steps))
+    converged = jnp.all(res <= 10.0 * tolerance) if kutta == "pressure" else jnp.asarray(True)
+    return UnsteadyHistory(phi, vel, p, g, wake, res, converged, dt)
 
 
 def first_harmonic(values, steps_per_period: int, axis: int = 0):
