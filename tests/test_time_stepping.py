@@ -119,9 +119,11 @@ def test_gust_lift_follows_sears(wing, k):
     2-D quasi-steady lift, so the ratio tends to a_2D / a_3D ~ (AR + 2) / AR (about 1.05) times
     the section's thickness effect on the lift slope (about 1.05 at 8 %); (b) time and
     chordwise discretisation (32 steps per period; 32 -> 64 steps moved the linear-Kutta
-    amplitude at k = 1 by 4 %). Measured: k = 0.1: 1.053, -3.2 deg; k = 1: 1.037, +1.5 deg;
-    k = 3: 1.119, -6.4 deg. With the linear Morino Kutta the amplitude is 1.32 at k = 1 and
-    0.80 at k = 3: the Kutta form matters, the test runs the pressure form."""
+    amplitude at k = 1 by 4 %). Measured (ratio, phase ours - Sears; python
+    benchmarks/studies/sears.py): k = 0.1: 1.053, +3.2 deg; 0.3: 1.062, +1.9; 0.5: 1.054,
+    +1.1; 1: 1.037, +1.5; 2: 1.125, +2.0; 3: 1.119, -6.4. With the linear Morino Kutta the
+    ratio is 1.32 at k = 1 and 0.80 at k = 3 (phase -14.6 deg at k = 2): the Kutta form
+    matters, the test runs the pressure form."""
     _check(wing, k)
 
 
