@@ -180,3 +180,42 @@ def test_propeller_from_rest_settles_to_the_steady_solution():
     assert abs(float(early.thrust_coefficient) / float(ref.thrust_coefficient) - 1.0) > 1e-3
     np.testing.assert_allclose(hist.wake_jump[-1], steady.wake_jump, rtol=1e-3,
                                atol=1e-3 * float(jnp.max(jnp.abs(steady.wake_jump))))
+
+
+def test_row_matrices_sum_to_the_strip_matrix_and_gradient_matches_fd():
+    """(a) sum_k W_k equals solver.assemble_wake on the same sheet (the same kernels and
+    near-field rule, only not summed over the rows: 1e-10 relative to the largest entry).
+    (b) The time-stepped lift is differentiable through the scan, the LU solves and the
+    per-step pressure-Kutta Newton (implicit): d(lift at the last step)/d(omega) for a
+    strong gust (w0 = 0.2 U, so the quadratic pressure and the Kutta are nonlinear) on a
+    small AR 8 wing at a random omega in [1, 3] (fixed dt and sheet), AD against a central
+    difference with h = 1e-5 (truncation ~h^2 = 1e-10 of the O(1) derivative, rounding
+    ~1e-16 / h of the lift): rtol 1e-5."""
+    nodes, _ = rectangular_wing(8, 8, 8.0)
+    dt, rows, steps = 0.1, 24, 30
+    body = solver.BemBody((nodes,), ts.stepped_flat_wake(nodes[0], 1.0, dt, rows), 1)
+    panels = solver.body_panels(body)
+    near = solver.near_lists(body)
+    mats = solver.assemble_body(body, near, panels)
+    factors = solver.factorise(mats.dipole)
+    w_rows = ts.row_wake_matrix(body, ts.row_near_pairs(body, panels), panels)
+    strip = solver.assemble_wake(body, near, panels)
+    np.testing.assert_allclose(w_rows.sum(0), strip, rtol=0,
+                               atol=1e-10 * float(jnp.max(jnp.abs(strip))))
+    system = ts.time_stepping_system(body, mats, factors, w_rows)
+    t = jnp.arange(steps) * dt
+    x = panels.centroids[:, 0]
+
+    def last_lift(omega):
+        wz = 0.2 * jnp.sin(omega * (t[:, None] - x[None]))
+        inflow = jnp.stack([jnp.ones_like(wz), jnp.zeros_like(wz), wz], -1)
+        hist = ts.time_step(body, system, inflow, dt, density=1.0, panels=panels,
+                            keep_velocity=False, kutta="pressure")
+        return solver.integrate_forces(panels, hist.pressure[-1])[0][2]
+
+    omega = float(np.random.default_rng(13).uniform(1.0, 3.0))
+    ad = float(jax.grad(last_lift)(omega))
+    h = 1e-5
+    fd = float((last_lift(omega + h) - last_lift(omega - h)) / (2 * h))
+    assert abs(ad) > 1e-3
+    np.testing.assert_allclose(ad, fd, rtol=1e-5)
