@@ -544,8 +544,12 @@ class QuasiSteadyRevolution:
     #                                      on q_local; pressure forms: on 0.5 rho |V_in,TE|^2,
     #                                      over the strips that carry it, as solve_flow)
     kutta_iterations: jnp.ndarray        # (A,) Newton iterations (0: linear)
+    image_solve_residual: jnp.ndarray | None = None  # (A,) GMRES |L phi - r| / |r| with the
+    #                                      image (``image`` not "none"), else None
+    shaft_depth_m: jnp.ndarray | None = None        # the image's h, else None
     kutta: str = static_field(default="linear")
     label: str = static_field(default=QUASI_STEADY)
+    image: str = static_field(default="none")
 
     @property
     def key_blade_cp_min(self):
@@ -604,13 +608,58 @@ def _pressure_kutta_revolution(abm: AllBladeModel, rhs, jump_linear, inflow, den
     return phi, jump, iters, res
 
 
+@pytree_dataclass
+class ImageOptions:
+    """The free-surface image of a revolution (``diffprop.bem.image``): ``kind`` "negative"
+    (phi = 0 on the surface, the default of ERRATA 14), "rigid" (d phi / dn = 0, paper eq. 2)
+    or "none" (no image: the image-free revolution, bit for bit); ``shaft_depth_m`` h, the
+    shaft's depth below the plane (> R); GMRES ``tolerance`` (relative residual) and
+    ``max_iterations`` (restarts of 20)."""
+
+    shaft_depth_m: jnp.ndarray
+    kind: str = static_field(default="negative")
+    tolerance: float = static_field(default=1e-11)
+    max_iterations: int = static_field(default=5)
+
+
+@pytree_dataclass
+class _ImageInputs:
+    """What the traced core needs for the image (built outside jit)."""
+
+    geometry: object
+    pairs: object
+    depth_m: jnp.ndarray
+    orbits: object = static_field(default=None)
+    sign: float = static_field(default=0.0)
+    tolerance: float = static_field(default=1e-11)
+    max_iterations: int = static_field(default=5)
+
+
+class _Hashable:
+    """Wraps the concrete orbit arrays as a static, hashable jit argument."""
+
+    def __init__(self, value):
+        self.value = value
+        self._key = tuple(np.asarray(a).tobytes() for a in (value.members, value.bases,
+                                                              value.base))
+
+    def __hash__(self):
+        return hash(self._key)
+
+    def __eq__(self, other):
+        return isinstance(other, _Hashable) and self._key == other._key
+
+
 def _revolution_core(abm: AllBladeModel, v_panels, v_strips, blade_angle, strip_theta_w,
-                     advance_ratio, ship_speed_m_s, conditions: ow.OpenWaterConditions, *,
+                     advance_ratio, ship_speed_m_s, conditions: ow.OpenWaterConditions,
+                     image_inputs: _ImageInputs | None = None, *,
                      friction: bool, kutta: str = "linear", tolerance: float = 1e-12,
                      max_iterations: int = 30, dissipation: float = solver.KUTTA_DISSIPATION,
                      batch: int | None = None):
     """The flows and forces for the inflow samples v_panels (3, A, Z, N) and v_strips
-    (2, A, Z, MC) (vx, vt, vr / V_S; vx, vt at the strips' mid-chord points)."""
+    (2, A, Z, MC) (vx, vt, vr / V_S; vx, vt at the strips' mid-chord points).
+    ``image_inputs``: the free-surface image (``image`` module eq. 2, linear Kutta; the
+    per-angle GMRES of ``image.relabelled_solve`` replaces the circulant solve)."""
     model, body, system = abm.model, abm.body, abm.system
     prop, panels = model.propeller, model.panels
     rotation, z = model.mesh.rotation, prop.blades
@@ -619,8 +668,18 @@ def _revolution_core(abm: AllBladeModel, v_panels, v_strips, blade_angle, strip_
     sigma = -jnp.sum(inflow * panels.normals, axis=-1)                     # (A, Z, N)
     sigma_cols = jnp.moveaxis(sigma, 0, -1)                                # (Z, N, A)
     rhs = -circulant_apply(system.blocks.source, sigma_cols)
-    phi, jump = solve_all_blades(system, rhs)
-    phi, jump = jnp.moveaxis(phi, -1, 0), jnp.moveaxis(jump, -1, 0)        # (A, Z, ...)
+    image_residual = depth = None
+    if image_inputs is None:
+        phi, jump = solve_all_blades(system, rhs)
+        phi, jump = jnp.moveaxis(phi, -1, 0), jnp.moveaxis(jump, -1, 0)    # (A, Z, ...)
+    else:
+        from diffprop.bem import image as image_mod
+
+        ii = image_inputs
+        depth = ii.depth_m
+        phi, jump, image_residual = image_mod.relabelled_solve(
+            abm, ii.geometry, ii.orbits.value, ii.pairs, sigma, jnp.moveaxis(rhs, -1, 0),
+            depth, ii.sign, tolerance=ii.tolerance, max_iterations=ii.max_iterations)
     a_count = phi.shape[0]
     flat = lambda x: x.reshape((a_count * z,) + x.shape[2:])
     iterations = jnp.zeros(a_count)
@@ -681,6 +740,8 @@ def _revolution_core(abm: AllBladeModel, v_panels, v_strips, blade_angle, strip_
         te_jump = (p[:, back] - p[:, face]).reshape(a_count, z, mc) / q_local
         residual = jnp.max(jnp.abs(te_jump), axis=(1, 2))
         converged = jnp.ones(a_count, bool)
+        if image_inputs is not None:
+            converged = image_residual <= 10.0 * image_inputs.tolerance
     else:   # what is left of the pressure jump itself, on the strips that carry it
         _, pressure_jump = _blade_kutta_residual(body, kutta, dissipation)
         scale = 0.5 * rho * jnp.sum(flat(inflow)[:, np.asarray(system.back)] ** 2, -1)
@@ -705,7 +766,11 @@ def _revolution_core(abm: AllBladeModel, v_panels, v_strips, blade_angle, strip_
         strip_wake_theta_rad=strip_theta_w, section_axial_m_s=vx_s,
         section_tangential_m_s=vt_s, wake_jump=jump,
         kutta_converged=converged, kutta_residual=residual, kutta_iterations=iterations,
-        kutta=kutta)
+        image_solve_residual=image_residual, shaft_depth_m=depth, kutta=kutta,
+        image="none" if image_inputs is None else _IMAGE_KINDS[image_inputs.sign])
+
+
+_IMAGE_KINDS = {-1.0: "negative", 1.0: "rigid", 0.0: "none"}
 
 
 _revolution_core_jit = jax.jit(_revolution_core, static_argnames=(
@@ -719,7 +784,9 @@ def quasi_steady_revolution(abm: AllBladeModel, wake_sampler, shaft_speed_rps: f
                             friction: bool = True, kutta_tolerance: float = 1e-12,
                             kutta_max_iterations: int = 30,
                             dissipation: float = solver.KUTTA_DISSIPATION,
-                            batch: int | None = 8) -> QuasiSteadyRevolution:
+                            batch: int | None = 8, image: ImageOptions | None = None,
+                            image_geometry=None, image_pairs=None,
+                            lower_only: bool = False, compiled=None) -> QuasiSteadyRevolution:
     """One revolution at ``angles`` equal blade angles, quasi-steady (module docstring).
 
     ``wake_sampler(r_R, theta_rad) -> (vx, vt, vr)``: the effective wake / V_S in the wake-
@@ -736,9 +803,26 @@ def quasi_steady_revolution(abm: AllBladeModel, wake_sampler, shaft_speed_rps: f
     ``result.kutta_converged`` per angle is the flag.
     Traceable in the sampler's leaves, the speeds and the model (the all-blade solve is
     differentiated implicitly).
+
+    ``image``: :class:`ImageOptions` for the free-surface image (``diffprop.bem.image``,
+    its eq. 2: per angle GMRES preconditioned by the circulant solve, differentiated
+    implicitly), every output as without it; None or kind "none": the image-free
+    revolution, bit for bit. Linear Kutta only (the pressure Kutta raises). The image
+    blocks use the blade-relabelling symmetry (``image`` eq. 3): with ``angles`` a multiple
+    of Z each angle costs 1/Z of its dense image blocks. ``result.kutta_converged`` is then
+    the GMRES flag (residual <= 10 tolerance, ``result.image_solve_residual``).
+    ``image_geometry``: ``image.image_geometry(abm)`` if built; ``image_pairs``:
+    ``image.key_row_pairs`` for these angles (needed when ``shaft_depth_m`` is traced).
+    ``lower_only``: return the lowered program (``.compile()`` it and pass it as
+    ``compiled``: benchmarks time compilation and the run apart).
     """
     if kutta not in solver.KUTTA_CONDITIONS:
         raise ValueError(f"kutta must be one of {solver.KUTTA_CONDITIONS}, got {kutta!r}")
+    if image is not None and image.kind not in ("negative", "rigid", "none"):
+        raise ValueError(f"image kind = {image.kind!r}; allowed: negative, rigid, none")
+    if image is not None and image.kind != "none" and kutta != "linear":
+        raise ValueError(f"kutta = {kutta!r} with the free-surface image: only the linear "
+                         f"(Morino) Kutta is implemented with the image; allowed: linear")
     if int(angles) < 2:
         raise ValueError(f"angles = {angles} blade angles per revolution; allowed: >= 2")
     model = abm.model
@@ -763,13 +847,43 @@ def quasi_steady_revolution(abm: AllBladeModel, wake_sampler, shaft_speed_rps: f
         mean_axial_speed_m_s = ship_speed_m_s * volumetric_mean_axial(
             wake_sampler, prop.hub_radius_ratio)
     j = mean_axial_speed_m_s / (shaft_speed_rps * prop.diameter_m)
-    return _revolution_core_jit(abm, v_panels, v_strips, theta0, th_strip, j,
-                                jnp.asarray(ship_speed_m_s, float), conditions,
-                                friction=bool(friction), kutta=kutta,
-                                tolerance=float(kutta_tolerance),
-                                max_iterations=int(kutta_max_iterations),
-                                dissipation=float(dissipation),
-                                batch=None if batch is None else int(batch))
+    image_inputs = None
+    if image is not None and image.kind != "none":
+        image_inputs = _image_inputs(abm, image, theta0, image_geometry, image_pairs)
+    args = (abm, v_panels, v_strips, theta0, th_strip, j, jnp.asarray(ship_speed_m_s, float),
+            conditions, image_inputs)
+    static = dict(friction=bool(friction), kutta=kutta, tolerance=float(kutta_tolerance),
+                  max_iterations=int(kutta_max_iterations), dissipation=float(dissipation),
+                  batch=None if batch is None else int(batch))
+    if lower_only:
+        return _revolution_core_jit.lower(*args, **static)
+    if compiled is not None:
+        return compiled(*args)
+    return _revolution_core_jit(*args, **static)
+
+
+def _image_inputs(abm: AllBladeModel, image: ImageOptions, theta0, geometry, pairs):
+    """The concrete parts of the image (geometry, orbits, near-pair lists; outside jit)."""
+    from diffprop.bem import image as image_mod
+
+    radius = float(abm.model.propeller.radius_m)
+    depth = image.shaft_depth_m
+    if pairs is None:
+        try:
+            depth_value = float(depth)
+        except jax.errors.ConcretizationTypeError as err:
+            raise ValueError("a traced image shaft_depth_m needs image_pairs "
+                             "(image.key_row_pairs at a concrete depth)") from err
+        if not depth_value > radius:
+            raise ValueError(f"image shaft_depth_m = {depth_value:g} m: the shaft must be "
+                             f"deeper than the propeller radius; allowed: > {radius:g}")
+    geom = image_mod.image_geometry(abm) if geometry is None else geometry
+    orbits = image_mod.relabelling(np.asarray(theta0), abm.body.blades)
+    if pairs is None:
+        pairs = image_mod.key_row_pairs(geom, depth_value, orbits.bases)
+    return _ImageInputs(geom, pairs, jnp.asarray(depth, float), _Hashable(orbits),
+                        image_mod.image_sign(image.kind), float(image.tolerance),
+                        int(image.max_iterations))
 
 
 def uniform_sampler(axial_ratio: float):

@@ -506,3 +506,232 @@ def image_revolution(abm: ab.AllBladeModel, wake_sampler, shaft_speed_rps: float
         mean_thrust_coefficient=kt_m, mean_torque_coefficient=kq_m,
         efficiency=j * kt_m / (2.0 * jnp.pi * kq_m), wake_jump=jump, solve_residual=rel,
         converged=rel <= 10.0 * tolerance, depth_m=jnp.asarray(depth_m, float), image=image)
+
+
+# ----------------------------------------------------------------------------------------
+# The blade-relabelling symmetry: image blocks from the key blade's rows
+# ----------------------------------------------------------------------------------------
+# Rotating the whole configuration (all blades, their wakes and the plane) by
+# R_b = ``blade_rotations(Z)[b]`` (angle 2 pi b / Z from +y toward +z) changes no influence,
+# and R_b e_up(t) = e_up(t + 2 pi b / Z). Blade b's points are R_b times the key points and
+# copy c's panels R_c times the key panels, so the (b, c) block of D', S', W' at blade angle
+# theta is the key blade's (row 0) block of copy c - b at theta - 2 pi b / Z:
+#
+#     X'(theta)[b, c] = K_X(theta - 2 pi b / Z)[c - b],   K_X(t) = X'(t)[0, :]     (3)
+#
+# (subscripts mod Z; tests/test_image_revolution.py checks (3) against image_blocks to
+# 1e-10). When the blade angles of a revolution are invariant under the turn 2 pi / Z
+# (angles a multiple of Z), every angle theta - 2 pi b / Z is itself an angle of the set, so
+# the key rows of the A angles (N x Z N each: 1/Z of one angle's full blocks) give every
+# angle's blocks: a Z-fold saving. The angles fall into A / Z orbits of Z angles under the
+# turn; each orbit's Z key-row sets are built once and serve its Z angles. Other angle
+# sets take the Z key-row sets at theta - 2 pi b / Z per angle (the full blocks' cost).
+@pytree_dataclass
+class KeyRowBlocks:
+    """The key blade's rows of D', S', W' (module eq. 3) at Z base angles, and for one blade
+    angle the base index of each row blade b (a permutation, traced).
+
+    dipole  (Z, N, Z N)   K_D'(t_m), columns c' N + j for copy c' = c - b
+    source  (Z, N, Z N)   K_S'(t_m)
+    wake    (Z, N, Z MC)  K_W'(t_m)
+    base    (Z,) int      blade b's rows come from base angle t_base[b]
+    """
+
+    dipole: jnp.ndarray
+    source: jnp.ndarray
+    wake: jnp.ndarray
+    base: jnp.ndarray | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class Relabelling:
+    """Orbits of the blade angles (concrete numpy; :func:`relabelling`).
+
+    members  (C, G) int  angle indices of each orbit (G = Z when the set is invariant under
+                         2 pi / Z, else G = 1)
+    bases    (C, Z) float  the base angles t_m whose key rows the orbit needs
+    base     (C, G, Z) int  for orbit member g and row blade b: the m with
+                         t_m = theta_g - 2 pi b / Z (mod 2 pi)
+    """
+
+    members: np.ndarray
+    bases: np.ndarray
+    base: np.ndarray
+
+    @property
+    def symmetric(self) -> bool:
+        return self.members.shape[1] > 1
+
+    @property
+    def order(self) -> np.ndarray:
+        """For angle index k: its flat position in ``members.reshape(-1)``."""
+        return np.argsort(self.members.reshape(-1))
+
+
+def relabelling(blade_angle, blades: int, *, tol: float = 1e-9) -> Relabelling:
+    """The orbits of module eq. (3) for the blade angles ``blade_angle`` (A,) (concrete)."""
+    theta = np.mod(np.asarray(blade_angle, float), 2.0 * np.pi)
+    a, z = theta.shape[0], int(blades)
+    shift = 2.0 * np.pi * np.arange(z) / z
+    target = np.mod(theta[:, None] - shift[None], 2.0 * np.pi)             # (A, Z)
+    dist = np.abs(np.mod(target[:, :, None] - theta[None, None] + np.pi, 2.0 * np.pi) - np.pi)
+    match = np.argmin(dist, axis=-1)                                       # (A, Z)
+    if z > 1 and np.all(np.min(dist, axis=-1) < tol):
+        seen, members = np.zeros(a, bool), []
+        for k in range(a):
+            if not seen[k]:
+                orbit = match[k]               # k - 2 pi b / Z for b = 0..Z-1: k's orbit
+                seen[orbit] = True
+                members.append(orbit)
+        members = np.array(members)                                        # (C, Z)
+        pos = {int(k): (c, g) for c, row in enumerate(members) for g, k in enumerate(row)}
+        base = np.array([[[pos[int(match[k, b])][1] for b in range(z)] for k in row]
+                         for row in members])
+        return Relabelling(members, theta[members], base)
+    members = np.arange(a)[:, None]
+    base = np.broadcast_to(np.arange(z), (a, 1, z)).copy()
+    return Relabelling(members, target, base)
+
+
+def key_row_pairs(geom: ImageGeometry, depth_m: float, bases,
+                  lengths: tuple[int, int] | None = None) -> ImagePairs:
+    """Near-pair lists of the key rows at the base angles ``bases`` (C, Z) (concrete),
+    stacked (C, Z, ...), or empty lists when :func:`far_only` holds."""
+    bases = np.asarray(bases, float)
+    key = geom.points.shape[0] // geom.blades
+    pts = geom.points[:key]
+    n_body = geom.body_corners.shape[0]
+    n_wake = int(np.prod(geom.wake_corners.shape[:-2]))
+    min_body, min_wake = (256, 256) if lengths is None else lengths
+    stack = lambda p: jax.tree.map(lambda x: jnp.broadcast_to(x, bases.shape + x.shape), p)
+    if far_only(geom, depth_m):
+        return ImagePairs(stack(empty_pairs(key, n_body, max(256, min_body))),
+                          stack(empty_pairs(key, n_wake, max(256, min_wake))))
+    body, wake = [], []
+    for t in bases.reshape(-1):
+        up = up_direction(t)
+        body.append(influence.find_near_pairs(pts, image_corners(geom.body_corners, up,
+                                                                 depth_m)))
+        wake.append(influence.find_near_pairs(pts, image_corners(geom.wake_corners, up,
+                                                                 depth_m)))
+
+    def stacked(ls, minimum):
+        length = max([minimum] + [p.valid.shape[0] for p in ls])
+        ls = [solver._stable(influence.pad_to_length(p, length)) for p in ls]
+        out = jax.tree.map(lambda *x: jnp.stack(x), *ls)
+        return jax.tree.map(lambda x: x.reshape(bases.shape + x.shape[1:]), out)
+
+    return ImagePairs(stacked(body, min_body), stacked(wake, min_wake))
+
+
+def key_row_blocks(geom: ImageGeometry, base_angles, depth_m, sign, pairs=None):
+    """K_D', K_S', K_W' (Z, N, ...) of module eq. (3) at the Z base angles (traceable;
+    ``pairs``: one orbit's :func:`key_row_pairs` entries (Z, ...), default far form); one
+    base angle at a time (``jax.lax.map``) to bound the memory."""
+    key = geom.points.shape[0] // geom.blades
+    pts = geom.points[:key]
+
+    def one(args):
+        t, p = args
+        up = up_direction(t)
+        s, d = image_influence(pts, geom.body_corners, up, depth_m, sign,
+                               near=None if p is None else p.body)
+        w = image_doublet(pts, geom.wake_corners, up, depth_m, sign,
+                          near=None if p is None else p.wake)
+        return d, s, w
+
+    d, s, w = jax.lax.map(one, (jnp.asarray(base_angles), pairs))
+    return KeyRowBlocks(d, s, w)
+
+
+def relabelled_apply(blocks, base, x):
+    """(X' x)^(b) = K_X(t_base[b]) x^((b + c') mod Z) summed over c' (module eq. 3), for key
+    rows ``blocks`` (Z, N, Z Q), ``base`` (Z,) a permutation and x (Z, Q). Each base matrix is
+    used by exactly one row blade, so the product costs one dense (Z N x Z Q) matvec."""
+    z = x.shape[0]
+    shifted = x[(jnp.arange(z)[:, None] + jnp.arange(z)[None]) % z]      # [b, c'] -> x[b+c']
+    inverse = jnp.argsort(base)                                           # base m -> blade b
+    y = jnp.einsum("mnq,mq->mn", blocks, shifted[inverse].reshape(z, -1))
+    return y[base]
+
+
+def relabelled_dense(rows: KeyRowBlocks) -> ImageBlocks:
+    """The full D', S', W' (Z N x Z ...) from key rows with ``rows.base`` (tests, small
+    meshes): block (b, c) = K(t_base[b])[c - b]."""
+    z, n = rows.dipole.shape[:2]
+
+    def full(k):
+        q = k.shape[-1] // z
+        kb = k[rows.base].reshape(z, n, z, q)                            # [b, n, c', q]
+        idx = (np.arange(z)[None, :] - np.arange(z)[:, None]) % z        # [b, c] -> c - b
+        blocks = kb[np.arange(z)[:, None], :, idx]                        # (Z, Z, N, Q)
+        return jnp.swapaxes(blocks, 1, 2).reshape(z * n, z * q)
+
+    return ImageBlocks(full(rows.dipole), full(rows.source), full(rows.wake))
+
+
+def relabelled_matvec(system: ab.CirculantSystem, rows: KeyRowBlocks, phi):
+    """Module eq. (2)'s operator on phi (Z, N) with the image from key rows (eq. 3)."""
+    face, back = system.face, system.back
+    jump = ab._kutta_select(phi, face, back)
+    body = (ab.circulant_apply(system.blocks.dipole, phi)
+            - ab.circulant_apply(system.blocks.wake, jump))
+    return (body - relabelled_apply(rows.dipole, rows.base, phi)
+            - relabelled_apply(rows.wake, rows.base, jump))
+
+
+def solve_with_key_rows(system: ab.CirculantSystem, rows: KeyRowBlocks, body_rhs, *,
+                        tolerance: float = 1e-11, restart: int = 20,
+                        max_iterations: int = 5):
+    """:func:`solve_with_image` with the image of module eq. (3) (key rows, ``rows.base``
+    set for this angle): (phi (Z, N), jump (Z, MC), relative residual)."""
+    face, back = system.face, system.back
+    zeros = lambda x: jnp.zeros((x.shape[0], len(face)) + x.shape[2:], x.dtype)
+    matvec = lambda phi: relabelled_matvec(system, rows, phi)
+
+    def solve(mv, b):
+        return _gmres(mv, b, lambda v: ab.solve_circulant(system, v)[0],
+                      tolerance, restart, max_iterations)
+
+    def transpose_solve(vm, b):
+        return _gmres(vm, b, lambda v: ab.solve_circulant_transpose(system, v, zeros(v))[0],
+                      tolerance, restart, max_iterations)
+
+    phi = jax.lax.custom_linear_solve(matvec, body_rhs, solve, transpose_solve)
+    res = matvec(phi) - body_rhs
+    rel = jnp.sqrt(jnp.sum(res**2)) / jnp.maximum(jnp.sqrt(jnp.sum(body_rhs**2)), 1e-300)
+    return phi, ab._kutta_select(phi, face, back), jax.lax.stop_gradient(rel)
+
+
+def relabelled_solve(abm: ab.AllBladeModel, geom: ImageGeometry, orbits: Relabelling,
+                     pairs: ImagePairs | None, sigma, rhs, depth_m, sign, *,
+                     tolerance: float = 1e-11, max_iterations: int = 5):
+    """phi (A, Z, N), jump (A, Z, MC), relative residual (A,) of module eq. (2) at every
+    blade angle, sigma and the image-free rhs (A, Z, N) in angle order (traceable):
+    ``jax.lax.map`` over the orbits, the key rows of each orbit's base angles built once
+    (:func:`key_row_blocks`) and used by its members."""
+    system = abm.system
+    members = np.asarray(orbits.members)
+    flat = members.reshape(-1)
+    c, g = members.shape
+    per_orbit = lambda x: x[flat].reshape((c, g) + x.shape[1:])
+
+    def one_orbit(args):
+        bases, base, sig, r, p = args
+        rows = key_row_blocks(geom, bases, depth_m, sign, p)
+
+        def one_angle(a):
+            b_a, sig_a, r_a = a
+            rows_a = dataclasses.replace(rows, base=b_a)
+            r_a = r_a - relabelled_apply(rows.source, b_a, sig_a)
+            return solve_with_key_rows(system, rows_a, r_a, tolerance=tolerance,
+                                       max_iterations=max_iterations)
+
+        return jax.lax.map(one_angle, (base, sig, r))
+
+    phi, jump, rel = jax.lax.map(one_orbit, (
+        jnp.asarray(orbits.bases), jnp.asarray(orbits.base, jnp.int32), per_orbit(sigma),
+        per_orbit(rhs), pairs))
+    order = orbits.order
+    unflat = lambda x: x.reshape((c * g,) + x.shape[2:])[order]
+    return unflat(phi), unflat(jump), unflat(rel)
