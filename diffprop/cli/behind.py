@@ -412,7 +412,8 @@ def run(args) -> int:
 def _summary(pc, cond, options, row, rev, img, lin, angles, margin, minus_cp, sigma,
              a_worst, j_worst, angle_deg, r_R, kutta) -> dict:
     z = int(pc.propeller.blades)
-    orders = sorted({1, z, 2 * z, 3 * z})
+    # 1P and every blade rate kZ up to the revolution's Nyquist order
+    orders = sorted({1} | set(range(z, angles // 2 + 1, z)))
     b = row.behind
     kt_h, kq_h = np.asarray(rev.thrust_harmonics), np.asarray(rev.torque_harmonics)
     out = {
@@ -448,7 +449,7 @@ def _summary(pc, cond, options, row, rev, img, lin, angles, margin, minus_cp, si
             "KT_key_harmonics": _harmonic_table(rev.blade_thrust_harmonics,
                                                 sorted({1, 2, 4, z})),
             "harmonics_note": "amplitude a_q of x = x_0 + sum a_q cos(q psi - phase_q), q per "
-                              "revolution; blade rate q = Z, 2Z; quasi-steady",
+                              "revolution; blade rates q = kZ up to N/2 (N angles); quasi-steady",
         },
         "worst_margin": {
             "margin": _rounded(margin[a_worst, j_worst]),
