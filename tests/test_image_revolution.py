@@ -140,3 +140,29 @@ def test_image_none_is_bit_identical_and_image_outputs_are_complete(setup):
     with pytest.raises(ValueError, match="allowed"):
         ab.quasi_steady_revolution(abm, sampler, n, SHIP_SPEED, 6, conditions=conditions,
                                    image=ab.ImageOptions(jnp.asarray(0.1), "negative"))
+
+
+@pytest.mark.slow
+def test_mean_thrust_gradient_by_relabelling_matches_finite_differences(setup):
+    """d KT_mean / d h through ``quasi_steady_revolution(image=...)`` (key rows of eq. 3
+    depend on h; GMRES differentiated implicitly by custom_linear_solve with the transposed
+    GMRES) against a central difference, step 1e-4 m (truncation ~ (1e-4 / h)^2 ~ 1e-6 of
+    the derivative at h = 1.5 D): relative agreement 1e-5. Slow: compilation of the
+    reverse pass."""
+    abm, geom, conditions, sampler = setup
+    n = conditions.shaft_speed_rps
+    h0 = 1.5 * float(abm.model.propeller.diameter_m)
+    theta0 = np.asarray(ab.blade_angles(6, abm.model.mesh.rotation))
+    pairs = im.key_row_pairs(geom, h0, im.relabelling(theta0, abm.body.blades).bases)
+
+    def kt(h):
+        return ab.quasi_steady_revolution(
+            abm, sampler, n, SHIP_SPEED, 6, conditions=conditions, friction=False,
+            image=ab.ImageOptions(h, "negative"), image_geometry=geom,
+            image_pairs=pairs).mean_thrust_coefficient
+
+    ad = float(jax.grad(kt)(jnp.asarray(h0)))
+    step = 1e-4
+    fd = (float(kt(jnp.asarray(h0 + step))) - float(kt(jnp.asarray(h0 - step)))) / (2 * step)
+    assert ad != 0.0
+    np.testing.assert_allclose(ad, fd, rtol=1e-5)

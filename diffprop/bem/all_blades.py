@@ -49,7 +49,10 @@ fluctuations (Sears' function falls below 1 there).
 
 A non-circulant addition (a free-surface image breaks the blade symmetry) enters
 :func:`solve_with_correction` as a matrix-free term, solved by GMRES preconditioned with the
-circulant solve (:func:`solve_circulant`).
+circulant solve (:func:`solve_circulant`). The free-surface image of a revolution:
+``quasi_steady_revolution(..., image=ImageOptions(shaft_depth_m, kind))`` (``image`` module
+eqs. 2-3, linear Kutta), the per-angle GMRES in place of the circulant solve and every
+other output as without it.
 
 Inflow (wake-table conventions, ``diffprop.hull.wake_field``): ``theta_w = 0`` at 12
 o'clock, positive clockwise seen from aft; a blade-fixed point at frame angle theta_f (from

@@ -57,8 +57,13 @@ lists where it does not hold. (2) is solved per blade angle by GMRES (Saad & Sch
 ``jax.scipy.sparse.linalg.gmres``) preconditioned by the image-free circulant solve
 (``all_blades.solve_circulant``), differentiated implicitly (``jax.lax.custom_linear_solve``,
 the transposed solve by GMRES with the transposed circulant solve). Linear (Morino) Kutta only.
-Cost: the dense per-angle blocks dominate (HSP-5 design mesh, 72 angles: 406 s on the loaded
-2-core box, ``benchmarks/behind_image.py``).
+Cost: the dense per-angle blocks dominate. The blade-relabelling symmetry (eq. 3, below: the
+image at theta_0 + 2 pi / Z is the image at theta_0 with the blades relabelled) builds only
+the key blade's rows, 1/Z of them, when the angle count is a multiple of Z; that path is
+``all_blades.quasi_steady_revolution(image=ImageOptions(...))`` (:func:`relabelled_solve`),
+with every output of the image-free revolution (-Cp_min, q_local, ...).
+:func:`image_revolution` keeps the dense per-angle blocks (the reference the relabelled
+path is tested against). Timings: ``benchmarks/behind_image.py`` (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -680,22 +685,34 @@ def relabelled_matvec(system: ab.CirculantSystem, rows: KeyRowBlocks, phi):
             - relabelled_apply(rows.wake, rows.base, jump))
 
 
+def _gmres_early_exit(matvec, b, precondition, tolerance, restart, max_iterations):
+    """GMRES that stops inside a restart cycle once converged (``solve_method=
+    "incremental"``): the "batched" form always runs all ``restart`` Arnoldi steps, i.e.
+    ``restart`` products with the dense image rows, where this image converges in a few."""
+    x, _ = jax.scipy.sparse.linalg.gmres(
+        matvec, b, x0=precondition(b), M=precondition, tol=tolerance, atol=0.0,
+        restart=restart, maxiter=max_iterations, solve_method="incremental")
+    return x
+
+
 def solve_with_key_rows(system: ab.CirculantSystem, rows: KeyRowBlocks, body_rhs, *,
                         tolerance: float = 1e-11, restart: int = 20,
                         max_iterations: int = 5):
     """:func:`solve_with_image` with the image of module eq. (3) (key rows, ``rows.base``
-    set for this angle): (phi (Z, N), jump (Z, MC), relative residual)."""
+    set for this angle): (phi (Z, N), jump (Z, MC), relative residual). GMRES with the
+    early exit (:func:`_gmres_early_exit`)."""
     face, back = system.face, system.back
     zeros = lambda x: jnp.zeros((x.shape[0], len(face)) + x.shape[2:], x.dtype)
     matvec = lambda phi: relabelled_matvec(system, rows, phi)
 
     def solve(mv, b):
-        return _gmres(mv, b, lambda v: ab.solve_circulant(system, v)[0],
-                      tolerance, restart, max_iterations)
+        return _gmres_early_exit(mv, b, lambda v: ab.solve_circulant(system, v)[0],
+                                 tolerance, restart, max_iterations)
 
     def transpose_solve(vm, b):
-        return _gmres(vm, b, lambda v: ab.solve_circulant_transpose(system, v, zeros(v))[0],
-                      tolerance, restart, max_iterations)
+        return _gmres_early_exit(
+            vm, b, lambda v: ab.solve_circulant_transpose(system, v, zeros(v))[0],
+            tolerance, restart, max_iterations)
 
     phi = jax.lax.custom_linear_solve(matvec, body_rhs, solve, transpose_solve)
     res = matvec(phi) - body_rhs
