@@ -53,18 +53,9 @@ build = jax.jit(M.build_mesh, static_argnums=1)
 def cases():
     out = {}
     for name in ("dtmb4119", "hsp5"):
-        with pytest.warns(UserWarning) if name == "dtmb4119" else _nullcontext():
-            prop = load_propeller(load_case(name))
+        prop = load_propeller(load_case(name))
         out[name] = (prop, build(prop, M.MeshOptions(zero_tip_chord=name == "dtmb4119")))
     return out
-
-
-class _nullcontext:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *a):
-        return False
 
 
 def _theta(p):

@@ -10,13 +10,10 @@ from diffprop.geometry import derived, radial, sections
 from diffprop.geometry.propeller import BladeTable, Propeller
 from diffprop.io.propeller import load_propeller
 
-pytestmark = pytest.mark.filterwarnings("ignore:.*ignored columns:UserWarning")
-
 
 @pytest.fixture(scope="module")
 def dtmb():
-    with pytest.warns(UserWarning):
-        return load_propeller("dtmb4119")
+    return load_propeller("dtmb4119")
 
 
 @pytest.fixture(scope="module")
