@@ -90,6 +90,33 @@ def test_uniform_wake_reproduces_key_blade_open_water(setup):
                                rtol=1e-8)
 
 
+def test_friction_settings_reach_the_all_blade_forces(setup):
+    """The all-blade forces use the case's whole friction model, as open water does: with the
+    constant section drag (C_D = 0.008) and with a rough blade (k_p = 30e-6 m, the ITTC-78
+    rough line), a uniform wake's total KQ equals open water's forces on the same flow
+    (``openwater.point_forces``) to rounding (1e-9). The all-blade friction once left out the
+    roughness and the section drag (smooth ITTC-78 on every blade), 8 % of HSP-5's torque."""
+    from diffprop._pytree import replace
+
+    model, point, abm, conditions = setup
+    rough = replace(model.propeller, blade_roughness_m=jnp.asarray(30e-6))
+    variants = (
+        (abm, model, dataclasses.replace(conditions, friction_line="constant",
+                                         section_drag=0.008)),
+        (replace(abm, model=replace(model, propeller=rough)),
+         replace(model, propeller=rough), conditions),
+    )
+    for system, ref_model, cond in variants:
+        res = ab.quasi_steady_revolution(system, ab.uniform_sampler(_axial_ratio(model, cond)),
+                                         cond.shaft_speed_rps, SHIP_SPEED, angles=3,
+                                         conditions=cond)
+        ref = ow.point_forces(ref_model, point.flow, model.panels, J, cond, friction=True)
+        assert abs(float(ref.torque_coefficient) / float(point.forces.torque_coefficient)
+                   - 1) > 1e-3      # the variant's friction differs from the default's
+        np.testing.assert_allclose(res.total_torque_coefficient,
+                                   float(ref.torque_coefficient), rtol=1e-9)
+
+
 def test_harmonic_wake_mean_thrust_matches_open_water(setup):
     """A radially uniform wake vx = (1 - w)(1 + a cos(theta - phi)) of mean 1 - w gives a mean
     KT within 1 % of open water at that J (issue 28), with a = 0.1 (a 1P wake of DC = 0.2) at a

@@ -715,7 +715,10 @@ def _revolution_core(abm: AllBladeModel, v_panels, v_strips, blade_angle, strip_
             vr07 = jnp.sqrt(va_mean**2 + (2.0 * jnp.pi * n * r07) ** 2)
             nu = vr07 * jnp.interp(r07, r_s, model.strips.chord_m) / conditions.reynolds_07R
         cf_k = section_friction(vr_strip * model.strips.chord_m / nu,
-                                model.strips.thickness_ratio, conditions.friction_line)
+                                model.strips.thickness_ratio, conditions.friction_line,
+                                chord_m=model.strips.chord_m,
+                                roughness_m=prop.blade_roughness_m,
+                                section_drag=conditions.section_drag)
         pad = jnp.zeros((a_count * z, n_total - n_blade))
         cf_panel = jnp.concatenate([jnp.tile(cf_k, (1, nc2)), pad], axis=1)
         vr_panel = jnp.concatenate([jnp.tile(vr_strip, (1, nc2)), pad], axis=1)
