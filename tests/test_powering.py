@@ -137,8 +137,8 @@ class UniformBehind:
 def test_shaft_speed_and_delivered_power_gradients_match_finite_differences():
     """(slow: about 4.5 min of CPU, nearly all compiling the reverse pass through the secant
     and the panel solve; the implicit-derivative mechanics are checked cheaply by
-    test_implicit_root_derivative_analytic.) dn*/dx and dPD/dx through the shaft-speed root (implicit function theorem, one reverse
-    pass of the thrust residual) against central differences of the re-solved root, along a
+    test_implicit_root_derivative_analytic.) dn*/dx and dPD/dx through the shaft-speed root
+    (implicit function theorem, one reverse pass of the thrust residual) against central differences of the re-solved root, along a
     random direction at a random admissible design of HSP-5 (8 x 8 panels, undisturbed wake
     pitch, full-scale friction at n: the Reynolds number moves with n).
 

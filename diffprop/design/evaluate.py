@@ -40,10 +40,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from diffprop._pytree import pytree_dataclass, static_field
+from diffprop.bem import behind as bh
 from diffprop.bem import influence
 from diffprop.bem import openwater as ow
 from diffprop.bem.anderson import anderson_start, anderson_step
-from diffprop.bem import behind as bh
 from diffprop.bem.cavitation import (
     cavitation_margin,
     margin_aggregate,
