@@ -138,9 +138,10 @@ def test_shaft_speed_and_delivered_power_gradients_match_finite_differences():
     """(slow: about 4.5 min of CPU, nearly all compiling the reverse pass through the secant
     and the panel solve; the implicit-derivative mechanics are checked cheaply by
     test_implicit_root_derivative_analytic.) dn*/dx and dPD/dx through the shaft-speed root
-    (implicit function theorem, one reverse pass of the thrust residual) against central differences of the re-solved root, along a
-    random direction at a random admissible design of HSP-5 (8 x 8 panels, undisturbed wake
-    pitch, full-scale friction at n: the Reynolds number moves with n).
+    (implicit function theorem, one reverse pass of the thrust residual) against central
+    differences of the re-solved root, along a random direction at a random admissible
+    design of HSP-5 (8 x 8 panels, undisturbed wake pitch, full-scale friction at n: the
+    Reynolds number moves with n).
 
     Tolerance 1e-4 relative: the FD step h = 1e-3 (of the bounds' span) gives an O(h^2)
     truncation error of about 1e-6 of the derivative, and each re-solved root carries at most
