@@ -666,7 +666,7 @@ def _revolution_core(abm: AllBladeModel, v_panels, v_strips, blade_angle, strip_
     model, body, system = abm.model, abm.body, abm.system
     prop, panels = model.propeller, model.panels
     rotation, z = model.mesh.rotation, prop.blades
-    n, d, rho = conditions.shaft_speed_rps, prop.diameter_m, conditions.density_kg_m3
+    n, rho = conditions.shaft_speed_rps, conditions.density_kg_m3
     inflow = frame_inflow(panels.centroids, *v_panels, ship_speed_m_s, n, rotation)
     sigma = -jnp.sum(inflow * panels.normals, axis=-1)                     # (A, Z, N)
     sigma_cols = jnp.moveaxis(sigma, 0, -1)                                # (Z, N, A)
@@ -700,38 +700,10 @@ def _revolution_core(abm: AllBladeModel, v_panels, v_strips, blade_angle, strip_
                                 rotation)                                   # (A, Z, MC)
     q_local = 0.5 * rho * (vx_s**2 + vt_s**2)
 
-    nb = model.mesh.blade_nodes
-    nc2 = nb.shape[0] - 1
+    nc2 = model.mesh.blade_nodes.shape[0] - 1
     n_blade = nc2 * mc
-    n_total = panels.areas.shape[0]
-    mask = (jnp.arange(n_total) < n_blade).astype(float)
-    va_mean = advance_ratio * n * d
-    if friction:
-        vr_strip = flat(jnp.sqrt(2.0 * q_local / rho))                     # (A Z, MC)
-        if conditions.reynolds_07R is None:
-            nu = conditions.kinematic_viscosity
-        else:   # as open water: nu from Re(0.7R) at the mean advance ratio
-            r07 = 0.7 * prop.radius_m
-            vr07 = jnp.sqrt(va_mean**2 + (2.0 * jnp.pi * n * r07) ** 2)
-            nu = vr07 * jnp.interp(r07, r_s, model.strips.chord_m) / conditions.reynolds_07R
-        cf_k = section_friction(vr_strip * model.strips.chord_m / nu,
-                                model.strips.thickness_ratio, conditions.friction_line,
-                                chord_m=model.strips.chord_m,
-                                roughness_m=prop.blade_roughness_m,
-                                section_drag=conditions.section_drag)
-        pad = jnp.zeros((a_count * z, n_total - n_blade))
-        cf_panel = jnp.concatenate([jnp.tile(cf_k, (1, nc2)), pad], axis=1)
-        vr_panel = jnp.concatenate([jnp.tile(vr_strip, (1, nc2)), pad], axis=1)
-        tau = friction_traction(vel, rho, cf_panel, vr_panel)
-    else:
-        tau = jnp.zeros_like(vel)
-
-    def blade_forces(pressure, traction):
-        return propeller_forces(panels, pressure, traction, blade_mask=mask, rotation=rotation,
-                                blades=1, density=rho, shaft_speed_rps=n, diameter_m=d,
-                                advance_ratio=advance_ratio)
-
-    forces = jax.vmap(blade_forces)(p, tau)
+    forces = blade_forces_per_angle(model, conditions, panels, vel, p, q_local, advance_ratio,
+                                    n, rho, rotation, friction)
     per = lambda x: x.reshape(a_count, z)
     kt, kq = per(forces.thrust_coefficient), per(forces.torque_coefficient)
     kt_i, kq_i = per(forces.thrust_coefficient_inviscid), per(forces.torque_coefficient_inviscid)
@@ -917,3 +889,47 @@ def frozen_wake_nodes(model: ow.OpenWaterModel, advance_ratio: float, conditions
     mean-wake solve (``diffprop.bem.behind``) is at hand."""
     point = ow.solve_point(model, advance_ratio, conditions, settings)
     return point.wake_nodes, point
+
+
+def blade_forces_per_angle(model, conditions, panels, velocity, pressure, dynamic_pressure,
+                           advance_ratio, shaft_speed_rps, density, rotation, friction):
+    """Each blade's forces at each angle (``forces.propeller_forces`` with ``blades=1``), from
+    its panel velocities and pressures (A Z, N, ...) and its strips' local dynamic pressure
+    q = 0.5 rho V_R^2 (A, Z, MC): the strip friction 0.5 rho V_R^2 C_D/2 along the local flow
+    with the case's friction model (line, chord, blade roughness, section drag) as in
+    ``openwater.point_forces``, the Reynolds number V_R c / nu (nu from ``reynolds_07R`` at the
+    mean advance ratio where given)."""
+    prop = model.propeller
+    n, rho, d = shaft_speed_rps, density, prop.diameter_m
+    r_s, chord = model.strips.radius_m, model.strips.chord_m
+    mc = r_s.shape[0]
+    nc2 = model.mesh.blade_nodes.shape[0] - 1
+    n_blade, n_total = nc2 * mc, panels.areas.shape[0]
+    rows = velocity.shape[0]
+    mask = (jnp.arange(n_total) < n_blade).astype(float)
+    if friction:
+        vr_strip = jnp.sqrt(2.0 * dynamic_pressure / rho).reshape(rows, mc)
+        if conditions.reynolds_07R is None:
+            nu = conditions.kinematic_viscosity
+        else:   # as open water: nu from Re(0.7R) at the mean advance ratio
+            r07 = 0.7 * prop.radius_m
+            va_mean = advance_ratio * n * d
+            vr07 = jnp.sqrt(va_mean**2 + (2.0 * jnp.pi * n * r07) ** 2)
+            nu = vr07 * jnp.interp(r07, r_s, chord) / conditions.reynolds_07R
+        cf_k = section_friction(vr_strip * chord / nu, model.strips.thickness_ratio,
+                                conditions.friction_line, chord_m=chord,
+                                roughness_m=prop.blade_roughness_m,
+                                section_drag=conditions.section_drag)
+        pad = jnp.zeros((rows, n_total - n_blade))
+        cf_panel = jnp.concatenate([jnp.tile(cf_k, (1, nc2)), pad], axis=1)
+        vr_panel = jnp.concatenate([jnp.tile(vr_strip, (1, nc2)), pad], axis=1)
+        tau = friction_traction(velocity, rho, cf_panel, vr_panel)
+    else:
+        tau = jnp.zeros_like(velocity)
+
+    def one_blade(p_blade, traction):
+        return propeller_forces(panels, p_blade, traction, blade_mask=mask, rotation=rotation,
+                                blades=1, density=rho, shaft_speed_rps=n, diameter_m=d,
+                                advance_ratio=advance_ratio)
+
+    return jax.vmap(one_blade)(pressure, tau)

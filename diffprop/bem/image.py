@@ -78,7 +78,6 @@ from diffprop._pytree import pytree_dataclass, static_field
 from diffprop.bem import all_blades as ab
 from diffprop.bem import influence, solver
 from diffprop.bem import openwater as ow
-from diffprop.bem.forces import friction_traction, propeller_forces, section_friction
 from diffprop.bem.kinematics import blade_rotations
 
 #: the ``[conditions.NAME] image`` choices and their eps of module eq. (1)
@@ -387,7 +386,7 @@ def _image_revolution_core(abm, geom, pairs, v_panels, v_strips, blade_angle, ad
     model, body, system = abm.model, abm.body, abm.system
     prop, panels = model.propeller, model.panels
     rotation, z = model.mesh.rotation, prop.blades
-    n, d, rho = conditions.shaft_speed_rps, prop.diameter_m, conditions.density_kg_m3
+    n, rho = conditions.shaft_speed_rps, conditions.density_kg_m3
     inflow = ab.frame_inflow(panels.centroids, *v_panels, ship_speed_m_s, n, rotation)
     sigma = -jnp.sum(inflow * panels.normals, axis=-1)                     # (A, Z, N)
     rhs0 = jnp.moveaxis(-ab.circulant_apply(system.blocks.source, jnp.moveaxis(sigma, 0, -1)),
@@ -406,39 +405,11 @@ def _image_revolution_core(abm, geom, pairs, v_panels, v_strips, blade_angle, ad
     vel, p = jax.vmap(lambda f, v: solver._surface_flow(body, panels, f, v, rho))(
         flat(phi), flat(inflow))
 
-    r_s, mc = model.strips.radius_m, model.strips.radius_m.shape[0]
+    r_s = model.strips.radius_m
     vx_s, vt_s = ab.section_inflow(r_s, v_strips[0], v_strips[1], ship_speed_m_s, n, rotation)
     q_local = 0.5 * rho * (vx_s**2 + vt_s**2)
-    nc2 = model.mesh.blade_nodes.shape[0] - 1
-    n_blade, n_total = nc2 * mc, panels.areas.shape[0]
-    mask = (jnp.arange(n_total) < n_blade).astype(float)
-    if friction:        # as all_blades._revolution_core
-        vr_strip = flat(jnp.sqrt(2.0 * q_local / rho))
-        if conditions.reynolds_07R is None:
-            nu = conditions.kinematic_viscosity
-        else:
-            r07 = 0.7 * prop.radius_m
-            va_mean = advance_ratio * n * d
-            vr07 = jnp.sqrt(va_mean**2 + (2.0 * jnp.pi * n * r07) ** 2)
-            nu = vr07 * jnp.interp(r07, r_s, model.strips.chord_m) / conditions.reynolds_07R
-        cf_k = section_friction(vr_strip * model.strips.chord_m / nu,
-                                model.strips.thickness_ratio, conditions.friction_line,
-                                chord_m=model.strips.chord_m,
-                                roughness_m=prop.blade_roughness_m,
-                                section_drag=conditions.section_drag)
-        pad = jnp.zeros((a_count * z, n_total - n_blade))
-        cf_panel = jnp.concatenate([jnp.tile(cf_k, (1, nc2)), pad], axis=1)
-        vr_panel = jnp.concatenate([jnp.tile(vr_strip, (1, nc2)), pad], axis=1)
-        tau = friction_traction(vel, rho, cf_panel, vr_panel)
-    else:
-        tau = jnp.zeros_like(vel)
-
-    def blade_forces(pressure, traction):
-        return propeller_forces(panels, pressure, traction, blade_mask=mask, rotation=rotation,
-                                blades=1, density=rho, shaft_speed_rps=n, diameter_m=d,
-                                advance_ratio=advance_ratio)
-
-    forces = jax.vmap(blade_forces)(p, tau)
+    forces = ab.blade_forces_per_angle(model, conditions, panels, vel, p, q_local,
+                                       advance_ratio, n, rho, rotation, friction)
     kt = forces.thrust_coefficient.reshape(a_count, z)
     kq = forces.torque_coefficient.reshape(a_count, z)
     kt_m, kq_m = jnp.mean(kt.sum(1)), jnp.mean(kq.sum(1))
